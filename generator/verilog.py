@@ -83,6 +83,7 @@ class _PassView:
         self.reads: dict[str, dict[str, Any]] = {}
         self.owns: dict[str, dict[str, Any]] = {}
         self.operands: list[dict[str, Any]] = []
+        self.rows: dict[tuple[str, int], dict[str, Any]] = {}
         self.grads: list[dict[str, Any]] = []
         self.description: list[str] = []
         self._build()
@@ -91,7 +92,8 @@ class _PassView:
 
     def _weight(self, key: str) -> str:
         port = _port(key, "w_")
-        self.weights[port] = {"port": port, "words": math.prod(param_shapes(self.plan.spec)[key])}
+        words = math.prod(param_shapes(self.plan.spec)[key])
+        self.weights.setdefault(port, {"port": port, "words": words, "partial": None})
         return port
 
     def _buffer(self, name: str) -> str:
@@ -104,6 +106,14 @@ class _PassView:
             self.reads[port] = entry
         return port
 
+    def _row(self, port: str, stride: int, stage: int, words: int) -> str:
+        """The wire holding the first ``words`` words of the sample at ``stage`` in ``port``."""
+        key = (port, stage)
+        row = self.rows.setdefault(key, {"wire": f"{port}_at{stage}", "port": port,
+                                         "stride": stride, "stage": stage, "words": 0})
+        row["words"] = max(row["words"], words)
+        return row["wire"]
+
     def _operand(self, op: Operand, stage: int, tag: str) -> str:
         wire = f"{tag}_s{stage}"
         segs, offset = [], 0
@@ -115,9 +125,10 @@ class _PassView:
                 parts.append(f"constant {seg.const / self.plan.spec.numeric.one:g}")
             else:
                 port = self._buffer(seg.buffer)
-                segs.append({"const": None, "port": port, "start": seg.start,
-                             "length": seg.length, "relu": seg.relu, "offset": offset,
-                             "stride": buffer_stride(self.plan, seg.buffer)})
+                row = self._row(port, buffer_stride(self.plan, seg.buffer), stage,
+                                seg.start + seg.length)
+                segs.append({"const": None, "row": row, "start": seg.start,
+                             "length": seg.length, "relu": seg.relu, "offset": offset})
                 rng = "" if seg.start == 0 and seg.length == self.plan.buffers[seg.buffer].length \
                     else f"[{seg.start}:{seg.start + seg.length}]"
                 parts.append(f"{'ReLU(' if seg.relu else ''}{seg.buffer}{rng}"
@@ -130,6 +141,9 @@ class _PassView:
     def _tap(self, tap: WeightTap) -> dict[str, Any]:
         rows, cols = param_shapes(self.plan.spec)[tap.matrix]
         port = self._weight(tap.matrix)
+        if tap.by == "col" and (tap.col0 > 0 or tap.col0 + self.p.length < cols):
+            last = tap.col0 + self.p.length - 1
+            self.weights[port]["partial"] = f"only columns {tap.col0} .. {last} are read"
         pad_rows = self.p.groups * self.p.k
         return {"port": port, "by": tap.by, "col0": tap.col0, "rows": rows, "cols": cols,
                 "matrix": tap.matrix, "pad_rows": pad_rows,
@@ -162,8 +176,10 @@ class _PassView:
         self.summary = _summary(p)
         self.source = self._dot(p.source, "source") if p.source else None
         self.mask_dot = self._dot(p.mask_dot, "mask") if p.mask_dot else None
-        self.mask_buffer = self._buffer(p.mask_buffer) if p.mask_buffer else None
-        self.mask_stride = buffer_stride(self.plan, p.mask_buffer) if p.mask_buffer else 0
+        self.mask_buffer = None
+        if p.mask_buffer:
+            self.mask_buffer = self._row(self._buffer(p.mask_buffer),
+                                         buffer_stride(self.plan, p.mask_buffer), 2, p.length)
         self.store = self._buffer(p.store) if p.store else None
         self.stride = p.groups * p.k
         self.collective = None
@@ -200,7 +216,8 @@ class _PassView:
         names = {"critic_error": ("q", "y"), "tanh": ("z",), "tanh_grad": ("eps", "mu"),
                  "relu_mask": ("eps", "z")}
         for po in p.post:
-            ins = [(local, self._buffer(buf), buffer_stride(self.plan, buf))
+            ins = [(local, self._row(self._buffer(buf), buffer_stride(self.plan, buf),
+                                     p.core_latency, po.length))
                    for local, buf in zip(names[po.kind], po.ins, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
             if po.kind == "critic_error":
@@ -233,11 +250,34 @@ class _PassView:
         for entry in self.owns.values():
             entry["exported"] = entry["port"] in readers
         self.owns_list = list(self.owns.values())
-        taps = [d["tap"] for d in (self.source, self.mask_dot, self.collective) if d]
-        self.uses_length = bool(
-            any(t["by"] == "col" for t in taps) or p.mask_buffer or p.outer_ks
-        )
         self.uses_p_width = any(po.kind in ("critic_error", "tanh_grad") for po in p.post)
+
+    def ports(self) -> list[dict[str, Any]]:
+        """The module's ports in a stable order: control, weights, reads, owned, gradients."""
+        sw, b = self.sample_width, self.plan.spec.batch
+        decls = [("input  wire                        clk", None),
+                 ("input  wire                        rst", None),
+                 ("input  wire                        run", None),
+                 ("input  wire                        dep_ok", None)]
+        if self.deps:
+            decls.append((f"output wire [{sw - 1}:0]                 sample", None))
+        decls.append((f"output wire [{sw - 1}:0]                 done_count", None))
+        for w in self.weights_list:
+            waive = f"{w['port']}: {w['partial']}" if w["partial"] else None
+            decls.append((f"input  wire [{w['words']}*WIDTH-1:0] {w['port']}", waive))
+        for r in self.reads_list:
+            decls.append((f"input  wire [{b}*{r['stride']}*WIDTH-1:0] {r['port']}", None))
+        for o in self.owns_list:
+            if o["exported"]:
+                decls.append((f"output reg  [{b}*{o['stride']}*WIDTH-1:0] {o['port']}", None))
+        for g in self.grads:
+            decls += [(f"output wire                        {g['prefix']}_valid", None),
+                      (f"output wire                        {g['prefix']}_load", None),
+                      (f"output wire [{g['group_width'] - 1}:0]                 "
+                       f"{g['prefix']}_group", None),
+                      (f"output wire [{g['lanes']}*{g['term_width']}-1:0] {g['prefix']}_terms",
+                       None)]
+        return [{"decl": d, "waive": w} for d, w in decls]
 
     def context(self) -> dict[str, Any]:
         return {
@@ -249,10 +289,10 @@ class _PassView:
             "weights": self.weights_list, "reads": self.reads_list, "owns": self.owns_list,
             "grads": self.grads, "operands": self.operands, "source": self.source,
             "mask_dot": self.mask_dot, "mask_buffer": self.mask_buffer, "store": self.store,
-            "mask_stride": self.mask_stride, "stride": self.stride,
+            "stride": self.stride, "pad_words": self.pad_words, "ports": self.ports(),
+            "rows": list(self.rows.values()),
             "collective": self.collective, "outer_sk": self.outer_sk, "outer_ks": self.outer_ks,
             "bias": self.bias, "post": self.post, "uses_p_width": self.uses_p_width,
-            "uses_length": self.uses_length,
         }
 
 
