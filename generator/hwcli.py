@@ -75,9 +75,10 @@ def _cmd_synth(args: argparse.Namespace) -> int:
         if t not in synth.TARGETS:
             raise ConfigError(f"unknown synthesis target {t!r}; allowed: "
                               f"{', '.join(synth.TARGETS)}")
+    exe = synth.resolve_yosys(args.yosys)
     for t in targets:
-        print(f"yosys {t}: {synth.TARGETS[t][0]} ...", flush=True)
-        res = synth.run_yosys(design, t, timeout=args.timeout)
+        print(f"yosys {t} ({exe}): {synth.TARGETS[t][0]} ...", flush=True)
+        res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys)
         print(f"  {res['dsp']:g} DSP ({res['dsp_unit']}), {res['lut']} LUT ({res['lut_unit']}), "
               f"{res['ff']} FF, {res['bram']:g} BRAM ({res['bram_unit']}); "
               f"{res['seconds']:.0f} s; stat -json in {design / 'synth' / t / 'stat.json'}")
@@ -102,4 +103,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", action="append",
                    help=f"one of {', '.join(synth.TARGETS)}; repeat for several (default xc7)")
     p.add_argument("--timeout", type=float, default=None, help="seconds per Yosys run")
+    p.add_argument("--yosys", default="yowasp",
+                   help="yowasp (default: the PyPI WebAssembly build, at most 4 GiB of memory) "
+                        "or a native Yosys command or path, e.g. yosys (make tools installs "
+                        "Debian's); the paper design needs a native one")
     p.set_defaults(run=_cmd_synth)

@@ -112,6 +112,7 @@ def test_synth_cli_writes_counts_into_manifest_and_report(tmp_path):
     (["synth", "{d}", "--target", "stratix-v"], "unknown synthesis target 'stratix-v'; "
                                                  "allowed: xc7, cyclonev, generic"),
     (["synth", "{tmp}/nothing"], "is not a generated design (no manifest.json)"),
+    (["synth", "{d}", "--yosys", "no-such-yosys"], "Yosys 'no-such-yosys' not found"),
     (["generate", "configs/tiny.toml", "--out", "{tmp}/x", "--backend", "vhdl"],
      "unknown backend 'vhdl'"),
 ])
