@@ -328,7 +328,9 @@ def _summary(p: Pass) -> str:
 
 
 def _environment() -> jinja2.Environment:
-    return template_environment(TEMPLATES)
+    env = template_environment(TEMPLATES)
+    env.globals["zero_pad"] = _zero_pad
+    return env
 
 
 def render(plan: Plan) -> dict[str, str]:
