@@ -106,11 +106,13 @@ class _PassView:
             self.reads[port] = entry
         return port
 
-    def _row(self, port: str, stride: int, stage: int, words: int) -> str:
-        """The wire holding the first ``words`` words of the sample at ``stage`` in ``port``."""
-        key = (port, stage)
-        row = self.rows.setdefault(key, {"wire": f"{port}_at{stage}", "port": port,
-                                         "stride": stride, "stage": stage, "words": 0})
+    def _row(self, name: str, stage: int, words: int) -> str:
+        """The wire holding the first ``words`` words of the sample at ``stage`` in buffer
+        ``name``."""
+        port = self._buffer(name)
+        row = self.rows.setdefault((port, stage), {
+            "wire": f"{port}_at{stage}", "port": port, "stride": buffer_stride(self.plan, name),
+            "stage": stage, "words": 0})
         row["words"] = max(row["words"], words)
         return row["wire"]
 
@@ -124,9 +126,7 @@ class _PassView:
                              "length": seg.length, "relu": False})
                 parts.append(f"constant {seg.const / self.plan.spec.numeric.one:g}")
             else:
-                port = self._buffer(seg.buffer)
-                row = self._row(port, buffer_stride(self.plan, seg.buffer), stage,
-                                seg.start + seg.length)
+                row = self._row(seg.buffer, stage, seg.start + seg.length)
                 segs.append({"const": None, "row": row, "start": seg.start,
                              "length": seg.length, "relu": seg.relu, "offset": offset})
                 rng = "" if seg.start == 0 and seg.length == self.plan.buffers[seg.buffer].length \
@@ -176,10 +176,7 @@ class _PassView:
         self.summary = _summary(p)
         self.source = self._dot(p.source, "source") if p.source else None
         self.mask_dot = self._dot(p.mask_dot, "mask") if p.mask_dot else None
-        self.mask_buffer = None
-        if p.mask_buffer:
-            self.mask_buffer = self._row(self._buffer(p.mask_buffer),
-                                         buffer_stride(self.plan, p.mask_buffer), 2, p.length)
+        self.mask_buffer = self._row(p.mask_buffer, 2, p.length) if p.mask_buffer else None
         self.store = self._buffer(p.store) if p.store else None
         self.stride = p.groups * p.k
         self.collective = None
@@ -216,8 +213,7 @@ class _PassView:
         names = {"critic_error": ("q", "y"), "tanh": ("z",), "tanh_grad": ("eps", "mu"),
                  "relu_mask": ("eps", "z")}
         for po in p.post:
-            ins = [(local, self._row(self._buffer(buf), buffer_stride(self.plan, buf),
-                                     p.core_latency, po.length))
+            ins = [(local, self._row(buf, p.core_latency, po.length))
                    for local, buf in zip(names[po.kind], po.ins, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
             if po.kind == "critic_error":
