@@ -158,9 +158,14 @@ def test_pe_collective(fmt, m, k, length):
 @pytest.mark.parametrize(
     ("rows", "cols", "k", "by_col", "words", "offset"),
     [(5, 3, 2, 0, 1, 0), (4, 7, 3, 1, 2, 3), (2, 2, 2, 0, 8, 5), (1, 5, 1, 0, 3, 7),
-     (5, 1, 2, 0, 1, 2), (5, 12, 5, 1, 4, 0)],
+     (5, 1, 2, 0, 1, 2), (5, 12, 5, 1, 4, 0), (3, 2, 4, 0, 1, 0),
+     # more than a read-out block (64 words, or 32 beats of 3): the store shifts
+     (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
+    """Two jobs: the first one's read-out is cut short after half its beats (as by a
+    reset), the second is read in full, each beat held for a random number of cycles
+    before rd_next. Groups arrive in order with random gaps."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
     batch = 3
@@ -169,42 +174,52 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     groups = math.ceil(span / k)
     lanes = rows * k if by_col else k * cols
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
-    acc = np.zeros((rows, cols), dtype=np.int64)
-    cycles = []
-    idle = {"upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0, "rd_beat": 0,
-            "rd_in": 0}
-    for sample in range(batch):
-        for g in rng.permutation(groups):
-            terms = rng.integers(-(1 << (tw - 1)), 1 << (tw - 1), size=lanes)
-            for lane in range(lanes):
-                r, c = ((lane // k, g * k + lane % k) if by_col
-                        else (g * k + lane // cols, lane % cols))
-                if r < rows and c < cols:
-                    acc[r, c] = (0 if sample == 0 else acc[r, c]) + terms[lane]
-            cycles.append(idle | {"upd_valid": 1, "upd_load": int(sample == 0),
-                                  "upd_group": int(g), "upd_terms": _pack(terms, tw)})
-        cycles.append(idle)  # a gap between samples
-    # Read every beat the store takes part in, and one past it: the store's elements are
-    # result words offset.., the other lanes come from rd_in.
-    first_read = len(cycles)
-    results = list(nx.sat(acc, n).reshape(-1))
     beats = math.ceil((offset + rows * cols) / words) + 1
-    expected_words = []
-    for b in rng.permutation(beats):
-        incoming = [int(v) for v in _raw(n, rng, words)]
-        expected_words.append([results[b * words + j - offset]
-                               if 0 <= b * words + j - offset < rows * cols else incoming[j]
-                               for j in range(words)])
-        cycles.append(idle | {"rd_beat": int(b), "rd_in": _pack(incoming, w_)})
+    idle = {"upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0, "rd_beat": 0,
+            "rd_next": 0, "rd_in": 0}
+    cycles: list[dict[str, int]] = []
+    checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
+
+    def job(read_beats: int) -> None:
+        acc = np.zeros((rows, cols), dtype=np.int64)
+        for sample in range(batch):
+            for g in range(groups):
+                terms = rng.integers(-(1 << (tw - 1)), 1 << (tw - 1), size=lanes)
+                for lane in range(lanes):
+                    r, c = ((lane // k, g * k + lane % k) if by_col
+                            else (g * k + lane // cols, lane % cols))
+                    if r < rows and c < cols:
+                        acc[r, c] = (0 if sample == 0 else acc[r, c]) + terms[lane]
+                    else:
+                        terms[lane] = 0  # the padding lanes of a partial group
+                cycles.append(idle | {"upd_valid": 1, "upd_load": int(sample == 0),
+                                      "upd_group": g, "upd_terms": _pack(terms, tw)})
+                cycles.extend([idle] * int(rng.integers(0, 2)))
+        # Read the beats in order from 0, the store's elements being result words
+        # offset.., the other lanes coming from rd_in.
+        results = list(nx.sat(acc, n).reshape(-1))
+        for b in range(read_beats):
+            incoming = [int(v) for v in _raw(n, rng, words)]
+            want = [results[b * words + j - offset]
+                    if 0 <= b * words + j - offset < rows * cols else incoming[j]
+                    for j in range(words)]
+            beat = idle | {"rd_beat": b, "rd_in": _pack(incoming, w_)}
+            for _ in range(int(rng.integers(1, 3))):
+                checks.append((len(cycles), want))
+                cycles.append(beat)
+            cycles.append(beat | {"rd_next": 1})
+
+    job(beats // 2)
+    job(beats)
     params = {"ROWS": rows, "COLS": cols, "K": k, "BY_COL": by_col, "WIDTH": w_,
               "TERM_WIDTH": tw, "ACC_WIDTH": acc_w, "WORDS": words, "OFFSET": offset,
               "GROUP_WIDTH": max(1, math.ceil(math.log2(groups))),
               "BEAT_WIDTH": max(1, math.ceil(math.log2(beats)))}
     samples = _run("q4_12", "grad_store", params, {"cycles": cycles, "outputs": ["rd_out"]})
-    for j, want in enumerate(expected_words):
+    for i, want in checks:
         # rd_out is combinational: a sample shows the previous cycle's inputs
-        got = _unpack(samples[first_read + j + 1]["rd_out"], words, w_)
-        np.testing.assert_array_equal(got, want, err_msg=f"read {j}")
+        got = _unpack(samples[i + 1]["rd_out"], words, w_)
+        np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
 
 
 @pytest.mark.parametrize("fmt", ["q4_12", "q4_12n", "q8_24", "q6_10"])
