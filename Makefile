@@ -51,13 +51,14 @@ generate: $(STAMP)
 	$(BIN)/python -m generator generate $(CONFIG) --out $(DESIGN)
 
 # Resource counts from Yosys for each of SYNTH_TARGETS, into the design's manifest and
-# report (docs/hardware-report.md). YOSYS=yosys is Debian's native build (make tools): the
-# paper design needs more than the 4 GiB the WebAssembly build (YOSYS=yowasp, from PyPI)
-# can address. The paper design takes a long time: run it in the background.
+# report (docs/hardware-report.md): each module the top instantiates is synthesised on its
+# own, two at a time, and the counts are added up. YOSYS=yosys is Debian's native build
+# (make tools; YOSYS=yowasp is the WebAssembly build from PyPI, at most 4 GiB of memory).
+# The paper design takes a long time: run it in the background.
 SYNTH_TARGETS ?= xc7 cyclonev
 YOSYS ?= yosys
 synth: generate tools
-	$(BIN)/python -m generator synth $(DESIGN) --yosys $(YOSYS) $(foreach t,$(SYNTH_TARGETS),--target $(t))
+	$(BIN)/python -m generator synth $(DESIGN) --yosys $(YOSYS) --per-module $(foreach t,$(SYNTH_TARGETS),--target $(t))
 
 # Which pass is busy in which cycle of one job, measured in Verilator -> the design report.
 timeline: generate

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from . import synth
@@ -14,6 +15,16 @@ from .spec import load_spec
 from .verilog import write_design
 
 BACKENDS = ("verilog", "maxj", "both")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
+    return value
 
 
 def describe(plan: Plan) -> list[str]:
@@ -77,8 +88,10 @@ def _cmd_synth(args: argparse.Namespace) -> int:
                               f"{', '.join(synth.TARGETS)}")
     exe = synth.resolve_yosys(args.yosys)
     for t in targets:
-        print(f"yosys {t} ({exe}): {synth.TARGETS[t][0]} ...", flush=True)
-        res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys)
+        how = " per module" if args.per_module else ""
+        print(f"yosys {t} ({exe}): {synth.TARGETS[t][0]}{how} ...", flush=True)
+        res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys,
+                              per_module=args.per_module, jobs=args.jobs)
         print(f"  {res['dsp']:g} DSP ({res['dsp_unit']}), {res['lut']} LUT ({res['lut_unit']}), "
               f"{res['ff']} FF, {res['bram']:g} BRAM ({res['bram_unit']}); "
               f"{res['seconds']:.0f} s; stat -json in {design / 'synth' / t / 'stat.json'}")
@@ -103,6 +116,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", action="append",
                    help=f"one of {', '.join(synth.TARGETS)}; repeat for several (default xc7)")
     p.add_argument("--timeout", type=float, default=None, help="seconds per Yosys run")
+    p.add_argument("--per-module", action="store_true",
+                   help="synthesise each module the top instantiates on its own (out of "
+                        "context) and add them up: memory bounded by the largest module, "
+                        "runs in parallel, no optimisation across those module boundaries")
+    p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+                   help="parallel Yosys runs with --per-module (default: the CPU count)")
     p.add_argument("--yosys", default="yowasp",
                    help="yowasp (default: the PyPI WebAssembly build, at most 4 GiB of memory) "
                         "or a native Yosys command or path, e.g. yosys (make tools installs "

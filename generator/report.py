@@ -344,9 +344,12 @@ def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
                   r["ff"], f"{r['bram']:g} {r['bram_unit']}", r.get("lutram", "-"),
                   f"{r['yosys']}: {r['flow']}"] for t, r in sorted(ys.items())]
         blocks += ["Measured by Yosys (python -m generator synth; counts from stat -json, "
-                   "stored in synth/TARGET/stat.json). The storage is flip-flop arrays today, "
-                   "so block RAM stays at zero and the LUT counts include the read "
-                   "multiplexers.",
+                   "stored in synth/TARGET/stat.json). The storage is flip-flops today (the "
+                   "passes read whole weight rows a cycle, the gradient stores move every "
+                   "word on an update), so block RAM stays at zero. A per-module flow "
+                   "synthesises each module the top instantiates on its own and adds up "
+                   "the counts (synth/TARGET/units/ has each module's), with no "
+                   "optimisation across those boundaries.",
                    _table(["target", "DSP", "LUT", "FF", "BRAM", "LUTRAM/SRL", "flow"], yrows)]
     else:
         blocks.append("No synthesis results yet: run `python -m generator synth DESIGN_DIR "

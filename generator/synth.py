@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +39,10 @@ TARGETS: dict[str, tuple[str, str]] = {
     "generic": (f"synth -top {TOP} -flatten",
                 "generic gates (synth: no hard multipliers, every product in logic)"),
 }
+
+# A module synthesised out of context is not the chip's top: no I/O or clock buffers.
+OUT_OF_CONTEXT = {"xc7": " -noiopad -noclkbuf", "cyclonev": " -noiopad -noclkbuf",
+                  "generic": ""}
 
 # Stratix V variable-precision DSP block: one block does one 27x27 or two 18x18 (or
 # three 9x9) multiplies; a 36x36 multiply takes two blocks. Intel, "Stratix V Device
@@ -165,10 +171,109 @@ def plan_of_design(design: Path):
     return build_plan(build_spec(raw, source=str(design / "manifest.json")))
 
 
+def _yosys(exe: Path, script: str, cwd: Path, timeout: float | None, what: str,
+           log: Path) -> float:
+    """Run one Yosys script in ``cwd``; the log goes to ``log``; returns the wall time."""
+    start = time.monotonic()
+    try:
+        proc = subprocess.run([str(exe), "-q", "-p", script], cwd=cwd,
+                              capture_output=True, text=True, timeout=timeout)
+    except FileNotFoundError:
+        raise ConfigError(f"Yosys not found at {exe}") from None
+    except subprocess.TimeoutExpired:
+        raise ConfigError(f"Yosys did not finish {what} within {timeout:g} s "
+                          "(--timeout)") from None
+    log.write_text(proc.stdout + proc.stderr, encoding="utf-8")
+    if proc.returncode != 0:
+        hint = ""
+        if exe == yosys_executable() and "wasm" in proc.stderr.lower():
+            hint = (" -- the WebAssembly Yosys stops at 4 GiB of memory, which large designs "
+                    "exceed: synthesise per module (--per-module) or use a native Yosys "
+                    "(--yosys yosys; make tools installs Debian's)")
+        raise ConfigError(f"Yosys failed on {what} (exit {proc.returncode}); "
+                          f"see {log}{hint}")
+    return time.monotonic() - start
+
+
+def _top_children(stat_json: str) -> dict[str, int]:
+    """The modules the top instantiates, with their instance counts, from ``stat -json``
+    of the elaborated design (module names as Yosys spells them, without the leading
+    backslash of a plain name)."""
+    # Yosys 0.23 leaves a comma after the last module when no top is set
+    stat_json = re.sub(r",(\s*)}\s*$", r"\1}", stat_json)
+    try:
+        modules = json.loads(stat_json)["modules"]
+        top = modules["\\" + TOP]["num_cells_by_type"]
+    except (ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"cannot read the elaborated design's statistics: {err}") from None
+    names = {m.removeprefix("\\") for m in modules}
+    return {t.removeprefix("\\"): int(n) for t, n in top.items()
+            if t.removeprefix("\\") in names}
+
+
+def _synth_per_module(exe: Path, rtl: Path, names: list[str], target: str, out: Path,
+                      timeout: float | None, jobs: int) -> dict[str, Any]:
+    """Out-of-context synthesis: each module the top instantiates on its own (its own
+    submodules flattened into it), then the top with those modules as black boxes; the
+    design's cells are the top's plus each module's times its instance count. Memory is
+    bounded by the largest module, the runs go in parallel, and nothing is optimised
+    across the top's module boundaries."""
+    command, _ = TARGETS[target]
+    # Elaborate once (the slow part for large designs); every run reads the result.
+    units = out / "units"
+    units.mkdir(parents=True, exist_ok=True)
+    elab, elab_stat = f"elab_{target}.il", f"elab_{target}.json"
+    _yosys(exe, f"read_verilog -sv {' '.join(names)}; hierarchy -top {TOP}; "
+                # (no top for stat: Yosys 0.23 then writes a text hierarchy into the JSON)
+                f"write_rtlil {elab}; setattr -mod -unset top; tee -q -o {elab_stat} stat -json",
+           rtl, timeout,
+           f"elaborating {rtl}", units / "elab.log")
+    children = _top_children((rtl / elab_stat).read_text(encoding="utf-8"))
+    (rtl / elab_stat).unlink()
+    flow = command.split(" -top ")[0]
+    flags = command.split(f" -top {TOP}")[1]
+    ordered = sorted(children)
+    read = f"read_rtlil {elab}"
+    scripts = {f"m{i:02d}": (f"{read}; {flow} -top {child}{flags}{OUT_OF_CONTEXT[target]}",
+                             child)
+               for i, child in enumerate(ordered)}
+    scripts["top"] = (f"{read}; blackbox {' '.join(ordered)}; {command}", TOP)
+
+    def one(key: str) -> tuple[str, float]:
+        script, _ = scripts[key]
+        stat = f"stat_{target}_{key}.json"
+        seconds = _yosys(exe, f"{script}; tee -q -o {stat} stat -json", rtl, timeout,
+                         f"{scripts[key][1]} for {target}", units / f"{key}.log")
+        (units / f"{key}.json").write_text((rtl / stat).read_text(encoding="utf-8"),
+                                           encoding="utf-8")
+        (rtl / stat).unlink()
+        return key, seconds
+
+    start = time.monotonic()
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        seconds = dict(pool.map(one, scripts))
+    (rtl / elab).unlink()
+    cells: dict[str, int] = {}
+    parts = {}
+    for key, (_, module) in scripts.items():
+        unit = {t: n for t, n in read_stat(units / f"{key}.json").items()
+                if t.removeprefix("\\") not in children}
+        count = 1 if key == "top" else children[module]
+        for t, n in unit.items():
+            cells[t] = cells.get(t, 0) + count * n
+        parts[key] = {"module": module, "instances": count, "seconds": round(seconds[key], 1),
+                      **classify(target, unit)}
+    return {"cells": cells, "units": parts, "seconds": time.monotonic() - start,
+            "flow": f"per module: {flow}{flags}{OUT_OF_CONTEXT[target]} on each module the "
+                    f"top instantiates, then {command} with those as black boxes"}
+
+
 def run_yosys(design: Path, target: str, timeout: float | None = None,
-              yosys: str = "yowasp") -> dict[str, Any]:
+              yosys: str = "yowasp", per_module: bool = False,
+              jobs: int = 1) -> dict[str, Any]:
     """Synthesise ``design`` for ``target`` with ``yosys`` (see :func:`resolve_yosys`);
-    writes synth/<target>/ and returns the figures."""
+    writes synth/<target>/ and returns the figures. ``per_module`` synthesises the top's
+    modules separately (``jobs`` at a time) and adds them up."""
     if target not in TARGETS:
         raise ConfigError(f"unknown synthesis target {target!r}; allowed: {', '.join(TARGETS)}")
     man = _manifest(design)
@@ -179,35 +284,25 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
         raise ConfigError(f"{design}: RTL file rtl/{missing[0]} is missing; regenerate the design")
     exe = resolve_yosys(yosys)
     command, _ = TARGETS[target]
-    stat_name = f"stat_{target}.json"
-    script = f"read_verilog -sv {' '.join(names)}; {command}; tee -q -o {stat_name} stat -json"
     out = design / "synth" / target
     out.mkdir(parents=True, exist_ok=True)
-    start = time.monotonic()
-    try:
-        proc = subprocess.run([str(exe), "-q", "-p", script], cwd=rtl,
-                              capture_output=True, text=True, timeout=timeout)
-    except FileNotFoundError:
-        raise ConfigError(f"Yosys not found at {exe}") from None
-    except subprocess.TimeoutExpired:
-        raise ConfigError(f"Yosys did not finish {target} for {design} within {timeout:g} s "
-                          "(--timeout)") from None
-    seconds = time.monotonic() - start
-    (out / "yosys.log").write_text(proc.stdout + proc.stderr, encoding="utf-8")
-    if proc.returncode != 0:
-        hint = ""
-        if exe == yosys_executable() and "wasm" in proc.stderr.lower():
-            hint = (" -- the WebAssembly Yosys stops at 4 GiB of memory, which large designs "
-                    "exceed: use a native Yosys (--yosys yosys; make tools installs Debian's)")
-        raise ConfigError(f"Yosys failed on {design} for {target} (exit {proc.returncode}); "
-                          f"see {out / 'yosys.log'}{hint}")
-    stat = rtl / stat_name
-    (out / "stat.json").write_text(stat.read_text(encoding="utf-8"), encoding="utf-8")
-    stat.unlink()
-    cells = read_stat(out / "stat.json")
+    if per_module:
+        split = _synth_per_module(exe, rtl, names, target, out, timeout, jobs)
+        cells, seconds, flow = split["cells"], split["seconds"], split["flow"]
+        (out / "stat.json").write_text(json.dumps(
+            {"design": {"num_cells_by_type": dict(sorted(cells.items()))},
+             "units": split["units"]}, indent=2) + "\n", encoding="utf-8")
+    else:
+        stat_name = f"stat_{target}.json"
+        script = f"read_verilog -sv {' '.join(names)}; {command}; tee -q -o {stat_name} stat -json"
+        seconds = _yosys(exe, script, rtl, timeout, f"{design} for {target}", out / "yosys.log")
+        stat = rtl / stat_name
+        (out / "stat.json").write_text(stat.read_text(encoding="utf-8"), encoding="utf-8")
+        stat.unlink()
+        cells, flow = read_stat(out / "stat.json"), command
     version = subprocess.run([str(exe), "-V"], capture_output=True, text=True,
                              cwd=rtl).stdout.strip().split(" (")[0]
-    res = {"target": target, "flow": command, "yosys": version,
+    res = {"target": target, "flow": flow, "yosys": version,
            "config_hash": man["config_hash"], "cells": cells, **classify(target, cells)}
     (out / "resources.json").write_text(json.dumps(res, indent=2, sort_keys=True) + "\n",
                                         encoding="utf-8")

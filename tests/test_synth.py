@@ -108,11 +108,42 @@ def test_synth_cli_writes_counts_into_manifest_and_report(tmp_path):
     assert json.loads((design / "manifest.json").read_text())["resources"]["yosys"]["xc7"] == res
 
 
+def test_synth_per_module_adds_up_the_modules(tmp_path):
+    """--per-module: every module the top instantiates synthesised on its own, the top with
+    them as black boxes; the design's cells are the sum, and the multipliers (inside the
+    modules, none across their boundaries) map to as many DSP48E1 as in the flat run."""
+    (tmp_path / "c.toml").write_text(MICRO)
+    design = tmp_path / "micro"
+    assert _run("generate", str(tmp_path / "c.toml"), "--out", str(design)).returncode == 0
+    proc = _run("synth", str(design), "--target", "xc7", "--per-module", "--jobs", "2")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((design / "synth" / "xc7" / "stat.json").read_text())
+    units = doc["units"]
+    modules = {u["module"] for u in units.values()}
+    # the five passes, two load buffers and a store per gradient, and the top's own logic
+    plan = build_plan(load_spec(tmp_path / "c.toml"))
+    assert len(units) == len(plan.passes) + 2 + len(plan.stores) + 1 == len(modules)
+    # no black-box instances in the sum, and I/O buffers only at the chip's top
+    cells = doc["design"]["num_cells_by_type"]
+    assert not [t for t in cells if t.startswith(("$paramod", "pass_"))]
+    for key in units:
+        unit = read_stat(design / "synth" / "xc7" / "units" / f"{key}.json")
+        assert ("IBUF" in unit) == (key == "top"), key
+    res = json.loads((design / "manifest.json").read_text())["resources"]["yosys"]["xc7"]
+    for kind in ("dsp", "lut", "ff"):
+        assert res[kind] == sum(u[kind] * u["instances"] for u in units.values()), kind
+    assert res["flow"].startswith("per module:")
+    # the per-module DSP count is the flat one (micro: 18, test_synth_cli_... checks flat)
+    assert 0 < res["dsp"] <= plan.multipliers + 8
+    assert res["dsp"] == sum(u["dsp"] for k, u in units.items() if k != "top")
+
+
 @pytest.mark.parametrize("args,message", [
     (["synth", "{d}", "--target", "stratix-v"], "unknown synthesis target 'stratix-v'; "
                                                  "allowed: xc7, cyclonev, generic"),
     (["synth", "{tmp}/nothing"], "is not a generated design (no manifest.json)"),
     (["synth", "{d}", "--yosys", "no-such-yosys"], "Yosys 'no-such-yosys' not found"),
+    (["synth", "{d}", "--per-module", "--jobs", "0"], "'0' is not a whole number of at least 1"),
     (["generate", "configs/tiny.toml", "--out", "{tmp}/x", "--backend", "vhdl"],
      "unknown backend 'vhdl'"),
 ])
