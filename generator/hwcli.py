@@ -95,9 +95,10 @@ def _cmd_synth(args: argparse.Namespace) -> int:
         print(f"  {res['dsp']:g} DSP ({res['dsp_unit']}), {res['lut']} LUT ({res['lut_unit']}), "
               f"{res['ff']} FF, {res['bram']:g} BRAM ({res['bram_unit']}); "
               f"{res['seconds']:.0f} s; stat -json in {design / 'synth' / t / 'stat.json'}")
-    synth.merge_into_manifest(design)
-    reports = ", ".join(map(str, write_report(plan, design)))
-    print(f"updated {design / 'manifest.json'} and {reports}")
+        # after every target, so a long run's finished targets show at once
+        synth.merge_into_manifest(design)
+        reports = ", ".join(map(str, write_report(plan, design)))
+        print(f"updated {design / 'manifest.json'} and {reports}", flush=True)
     return 0
 
 
