@@ -52,11 +52,11 @@ generate: $(STAMP)
 
 # Resource counts from Yosys for each of SYNTH_TARGETS, into the design's manifest and
 # report (docs/hardware-report.md): each module the top instantiates is synthesised on its
-# own, two at a time, and the counts are added up. YOSYS=yosys is Debian's native build
-# (make tools; YOSYS=yowasp is the WebAssembly build from PyPI, at most 4 GiB of memory).
-# The paper design takes a long time: run it in the background.
+# own, two at a time, and the counts are added up, so each run stays within the 4 GiB of
+# the WebAssembly build from PyPI (YOSYS=yowasp; YOSYS=yosys is Debian's 0.23 from make
+# tools, much slower on this RTL). The paper design takes about 20 minutes for xc7.
 SYNTH_TARGETS ?= xc7 cyclonev
-YOSYS ?= yosys
+YOSYS ?= yowasp
 synth: generate tools
 	$(BIN)/python -m generator synth $(DESIGN) --yosys $(YOSYS) --per-module $(foreach t,$(SYNTH_TARGETS),--target $(t))
 
