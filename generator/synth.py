@@ -250,9 +250,11 @@ def _synth_per_module(exe: Path, rtl: Path, names: list[str], target: str, out: 
         return key, seconds
 
     start = time.monotonic()
-    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        seconds = dict(pool.map(one, scripts))
-    (rtl / elab).unlink()
+    try:
+        with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            seconds = dict(pool.map(one, scripts))
+    finally:
+        (rtl / elab).unlink(missing_ok=True)
     cells: dict[str, int] = {}
     parts = {}
     for key, (_, module) in scripts.items():
