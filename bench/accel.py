@@ -21,12 +21,12 @@ import numpy as np
 
 from cosim.driver import run_jobs
 from cosim.sim import build
-from generator.cycles import cycle_report
-from generator.golden import golden
-from generator.inputs import make_job
-from generator.plan import Plan, build_plan
-from generator.spec import DesignSpec
-from generator.verilog import write_design
+from generator.contract.golden import golden
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import DesignSpec
+from generator.emit.verilog import write_design
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import Plan, build_plan
 
 # The host link of the paper's platform (Maxeler MAX4: a Stratix-V on PCIe Gen2 x8).
 # Gen2: 5 GT/s per lane with 8b/10b coding = 4.0 GB/s per direction for 8 lanes; the
@@ -110,7 +110,7 @@ def partial_throughput(spec: DesignSpec, sim: str, root: Path,
     different budgets simulate a known number of cycles more; their time difference gives
     the marginal cycles per second without the start-up."""
     from cosim.sim import play
-    from generator.jobstream import encode_job
+    from generator.hw.stream import encode_job
 
     plan, out = design(spec, root)
     t = time.perf_counter()

@@ -10,9 +10,9 @@ import argparse
 import statistics
 
 from bench.common import time_per_call
-from generator.golden import golden, reference
-from generator.inputs import make_job
-from generator.spec import load_spec
+from generator.contract.golden import golden, reference
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
 
 
 def main() -> None:

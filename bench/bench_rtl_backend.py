@@ -26,12 +26,12 @@ from ddpg.agent import DDPG, AgentConfig
 from ddpg.backends import FixedBackend, RtlBackend
 from ddpg.replay import ReplayBuffer
 from ddpg.train import make_env
-from generator.cycles import cycle_report
-from generator.golden import golden
-from generator.inputs import make_job
-from generator.jobstream import encode_job
-from generator.plan import build_plan
-from generator.spec import DesignSpec, load_spec
+from generator.contract.golden import golden
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import DesignSpec, load_spec
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import build_plan
+from generator.hw.stream import encode_job
 
 TICKS = os.sysconf("SC_CLK_TCK")
 

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from generator.plan import build_plan
-from generator.spec import load_spec
+from generator.contract.spec import load_spec
+from generator.hw.plan import build_plan
 
 from . import accel, common, scaling, software, torch_ddpg, training
 from .common import loadavg, row, skipped, stats

@@ -11,11 +11,11 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-from generator.cycles import cycle_report
-from generator.golden import golden
-from generator.inputs import make_job
-from generator.plan import build_plan
-from generator.spec import DesignSpec
+from generator.contract.golden import golden
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import DesignSpec
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import build_plan
 
 from .common import stats, time_per_call
 

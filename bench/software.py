@@ -26,11 +26,11 @@ import numpy as np
 from ddpg.agent import DDPG, AgentConfig
 from ddpg.backends import BACKENDS, FixedBackend, make_backend
 from ddpg.replay import Batch
-from generator.golden import Job, golden, reference
-from generator.inputs import make_job
-from generator.jobstream import encode_job
-from generator.plan import build_plan
-from generator.spec import DesignSpec
+from generator.contract.golden import Job, golden, reference
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import DesignSpec
+from generator.hw.plan import build_plan
+from generator.hw.stream import encode_job
 
 
 def random_batch(spec: DesignSpec, rng: np.random.Generator) -> Batch:

@@ -19,7 +19,7 @@ import copy
 import numpy as np
 
 from ddpg.agent import AgentConfig
-from generator.spec import DesignSpec
+from generator.contract.spec import DesignSpec
 
 
 def available() -> bool:

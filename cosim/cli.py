@@ -14,15 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from generator.errors import ConfigError, run_cli
-from generator.golden import golden
+from generator.contract.errors import ConfigError, run_cli
+from generator.contract.golden import golden
+from generator.contract.npzio import load_job, save_outputs
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
+from generator.emit.verilog import write_design
+from generator.hw.plan import build_plan
+from generator.hw.stream import STATUS_NAMES
 from generator.hwcli import describe
-from generator.inputs import make_job
-from generator.jobstream import STATUS_NAMES
-from generator.npzio import load_job, save_outputs
-from generator.plan import build_plan
-from generator.spec import load_spec
-from generator.verilog import write_design
 
 from .driver import load_design, run_jobs
 from .sim import SIMULATORS, build
@@ -83,9 +83,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_timeline(args: argparse.Namespace) -> int:
     import json
 
-    from generator.cycles import stream_layout
-    from generator.jobstream import decode_result, encode_job
-    from generator.report import write_report
+    from generator.flow.report import write_report
+    from generator.hw.cycles import stream_layout
+    from generator.hw.stream import decode_result, encode_job
 
     from .sim import play
 

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from generator.errors import ConfigError
-from generator.golden import Job
-from generator.jobstream import JobResult, decode_result, encode_job
-from generator.plan import Plan, build_plan
-from generator.spec import build_spec
+from generator.contract.errors import ConfigError
+from generator.contract.golden import Job
+from generator.contract.spec import build_spec
+from generator.hw.plan import Plan, build_plan
+from generator.hw.stream import JobResult, decode_result, encode_job
 
 from .sim import Build, play
 

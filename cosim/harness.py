@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from generator.errors import ConfigError
-from generator.golden import Job
-from generator.jobstream import STATUS_NAMES, STATUS_OK, JobResult, decode_result, encode_job
-from generator.plan import Plan, build_plan
-from generator.spec import DesignSpec
-from generator.verilog import TOP, manifest, render, write_design
+from generator.contract.errors import ConfigError
+from generator.contract.golden import Job
+from generator.contract.spec import DesignSpec
+from generator.emit.verilog import TOP, manifest, render, write_design
+from generator.hw.plan import Plan, build_plan
+from generator.hw.stream import STATUS_NAMES, STATUS_OK, JobResult, decode_result, encode_job
 
 from .driver import load_design
 from .sim import _verilator_root, rtl_sources, tool_env

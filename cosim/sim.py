@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from generator.errors import ConfigError
+from generator.contract.errors import ConfigError
 
 SIMULATORS = ("verilator", "icarus")
 TOP = "pechain_top"

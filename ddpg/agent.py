@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.spec import DesignSpec
+from generator.contract.spec import DesignSpec
 
 from .adam import Adam
 from .nets import Net, copy_net, init_net, soft_update

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator import numerics as nx
-from generator.errors import ConfigError
-from generator.golden import Job, actor_forward, critic_forward, golden
-from generator.kernel import FloatArith, gradient_job
-from generator.spec import DesignSpec
+from generator.contract import numerics as nx
+from generator.contract.errors import ConfigError
+from generator.contract.golden import Job, actor_forward, critic_forward, golden
+from generator.contract.kernel import FloatArith, gradient_job
+from generator.contract.spec import DesignSpec
 
 from .nets import Net, dequantize_net, float_actor, float_critic, quantize_net
 from .replay import Batch

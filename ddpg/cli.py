@@ -14,7 +14,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from generator.errors import ConfigError, run_cli
+from generator.contract.errors import ConfigError, run_cli
 
 from .train import TrainConfig, Trainer
 

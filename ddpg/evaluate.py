@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from generator.errors import ConfigError
+from generator.contract.errors import ConfigError
 
 from .backends import FixedBackend, FloatBackend
 from .export import load_checkpoint

@@ -16,9 +16,9 @@ import numpy as np
 from jinja2 import Environment, FileSystemLoader, StrictUndefined
 
 from generator import __version__
-from generator import numerics as nx
-from generator.errors import ConfigError
-from generator.spec import DesignSpec, build_spec
+from generator.contract import numerics as nx
+from generator.contract.errors import ConfigError
+from generator.contract.spec import DesignSpec, build_spec
 
 from .nets import Net, quantize_net
 from .state import load_state

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from generator import numerics as nx
-from generator.kernel import FloatArith, forward
-from generator.spec import DesignSpec, NumericSpec
+from generator.contract import numerics as nx
+from generator.contract.kernel import FloatArith, forward
+from generator.contract.spec import DesignSpec, NumericSpec
 
 Net = list[tuple[np.ndarray, np.ndarray]]
 

@@ -29,8 +29,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from generator.errors import ConfigError
-from generator.spec import DesignSpec, build_spec
+from generator.contract.errors import ConfigError
+from generator.contract.spec import DesignSpec, build_spec
 
 from .agent import DDPG, AgentConfig
 from .backends import make_backend

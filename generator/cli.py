@@ -11,12 +11,14 @@ import time
 
 import numpy as np
 
-from . import __version__, hwcli
-from .errors import run_cli
-from .golden import golden, reference
-from .inputs import make_job
-from .npzio import load_job, save_job, save_outputs
-from .spec import load_spec
+from generator import __version__
+from generator.contract.errors import run_cli
+from generator.contract.golden import golden, reference
+from generator.contract.npzio import load_job, save_job, save_outputs
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
+
+from . import hwcli
 
 
 def _cmd_inputs(args: argparse.Namespace) -> int:

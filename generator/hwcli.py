@@ -6,13 +6,13 @@ import argparse
 import os
 from pathlib import Path
 
-from . import synth
-from .autok import describe_choice
-from .cycles import cycle_report
-from .errors import ConfigError
-from .plan import Plan, build_plan
-from .spec import load_spec
-from .verilog import write_design
+from generator.contract.errors import ConfigError
+from generator.contract.spec import load_spec
+from generator.emit.verilog import write_design
+from generator.flow import synth
+from generator.hw.autok import describe_choice
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import Plan, build_plan
 
 BACKENDS = ("verilog", "maxj", "both")
 
@@ -64,12 +64,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     synth.merge_into_manifest(out)  # keeps synthesis results of this very design
     print(f"wrote {len(written)} RTL files, rtl/files.f and manifest.json to {out}")
     if args.backend in ("maxj", "both"):
-        from .maxj import write_maxj
+        from generator.emit.maxj import write_maxj
 
         files = write_maxj(plan, out / "maxj")
         print(f"wrote {len(files)} MaxJ files to {out / 'maxj'} (NOT compiled: MaxCompiler is "
               "not available here; checked to parse as Java)")
-    from .report import write_report
+    from generator.flow.report import write_report
 
     print(f"wrote {', '.join(str(p) for p in write_report(plan, out))}")
     for line in describe(plan) + describe_choice(spec):
@@ -78,7 +78,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 
 def _cmd_synth(args: argparse.Namespace) -> int:
-    from .report import write_report
+    from generator.flow.report import write_report
     design = Path(args.design)
     plan = synth.plan_of_design(design)
     targets = args.target or ["xc7"]

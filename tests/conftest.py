@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from generator.spec import DesignSpec, build_spec
+from generator.contract.spec import DesignSpec, build_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper.toml"

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
-from generator.spec import NumericSpec
+from generator.contract.spec import NumericSpec
 
 
 class PyFixed:

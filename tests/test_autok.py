@@ -10,11 +10,11 @@ import sys
 import pytest
 from conftest import BASE, PAPER, ROOT
 
-from generator.autok import DEVICES, FAMILIES, choose_k, dsp_estimate
-from generator.cycles import compute_cycles
-from generator.errors import ConfigError
-from generator.plan import build_plan
-from generator.spec import build_spec, load_spec
+from generator.contract.errors import ConfigError
+from generator.contract.spec import build_spec, load_spec
+from generator.hw.autok import DEVICES, FAMILIES, choose_k, dsp_estimate
+from generator.hw.cycles import compute_cycles
+from generator.hw.plan import build_plan
 
 
 def _hw(**hw):

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from conftest import PAPER, ROOT
 
-from generator.golden import golden
-from generator.inputs import make_job
-from generator.npzio import load_job, load_outputs
-from generator.spec import load_spec
+from generator.contract.golden import golden
+from generator.contract.npzio import load_job, load_outputs
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
 
 
 def run(*args: str) -> subprocess.CompletedProcess:

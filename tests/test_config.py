@@ -10,8 +10,8 @@ import sys
 import pytest
 from conftest import BASE, PAPER, ROOT
 
-from generator.errors import ConfigError
-from generator.spec import build_spec, load_spec
+from generator.contract.errors import ConfigError
+from generator.contract.spec import build_spec, load_spec
 
 
 def test_paper_config():

@@ -19,10 +19,14 @@ import pytest
 
 from cosim.driver import run_jobs, run_phases
 from cosim.sim import build
-from generator.cycles import cycle_report
-from generator.golden import Job, golden
-from generator.inputs import make_job
-from generator.jobstream import (
+from generator.contract.golden import Job, golden
+from generator.contract.npzio import load_outputs
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
+from generator.emit.verilog import write_design
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import Plan, build_plan
+from generator.hw.stream import (
     STATUS_BAD_HEADER,
     STATUS_LONG,
     STATUS_NO_PARAMS,
@@ -30,10 +34,6 @@ from generator.jobstream import (
     STATUS_SHORT,
     encode_job,
 )
-from generator.npzio import load_outputs
-from generator.plan import Plan, build_plan
-from generator.spec import load_spec
-from generator.verilog import write_design
 
 ROOT = Path("build/cosim")
 ALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest", "paper", "paper_wide"]
@@ -185,7 +185,7 @@ def test_cosim_run_cli_with_waves(tmp_path):
                 "--waves")
     assert proc.returncode == 0, proc.stderr[-3000:]
     spec = load_spec("configs/tiny.toml")
-    from generator.npzio import load_job
+    from generator.contract.npzio import load_job
 
     expected = golden(spec, load_job(spec, inputs))
     got = load_outputs(spec, out)

@@ -11,10 +11,10 @@ from ddpg.backends import FixedBackend, FloatBackend, make_backend
 from ddpg.nets import copy_net, init_net, quantize_net, soft_update
 from ddpg.replay import Batch, ReplayBuffer
 from ddpg.state import load_state, save_state
-from generator import numerics as nx
-from generator.errors import ConfigError
-from generator.golden import Job, actor_forward, critic_forward, golden
-from generator.spec import load_spec
+from generator.contract import numerics as nx
+from generator.contract.errors import ConfigError
+from generator.contract.golden import Job, actor_forward, critic_forward, golden
+from generator.contract.spec import load_spec
 
 
 def _setup(spec, seed=0):

@@ -18,12 +18,12 @@ import arm
 from cosim.harness import HarnessError, StreamHarness, build_harness, design_for, open_harness
 from ddpg.backends import RtlBackend, make_backend
 from ddpg.train import TrainConfig, Trainer
-from generator.cycles import cycle_report
-from generator.golden import golden
-from generator.inputs import make_job
-from generator.jobstream import STATUS_BAD_HEADER, STATUS_SHORT, decode_result, encode_job
-from generator.plan import build_plan
-from generator.spec import load_spec
+from generator.contract.golden import golden
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import build_plan
+from generator.hw.stream import STATUS_BAD_HEADER, STATUS_SHORT, decode_result, encode_job
 
 SMALL = ROOT / "configs" / "arm_small.toml"
 

@@ -18,9 +18,9 @@ from ddpg.export import load_checkpoint
 from ddpg.nets import quantize_net
 from ddpg.state import load_state
 from ddpg.train import TrainConfig, Trainer, make_env, read_metrics
-from generator import numerics as nx
-from generator.golden import actor_forward
-from generator.spec import load_spec
+from generator.contract import numerics as nx
+from generator.contract.golden import actor_forward
+from generator.contract.spec import load_spec
 
 SHORT = dict(task="A", episodes=12, warmup_steps=150, checkpoint_every=4)
 
@@ -88,7 +88,7 @@ def test_killed_run_resumes_to_the_same_parameters(tmp_path, monkeypatch):
 
 
 def test_run_dir_of_another_run_is_refused(tmp_path):
-    from generator.errors import ConfigError
+    from generator.contract.errors import ConfigError
 
     Trainer(TrainConfig(**{**SHORT, "episodes": 1}), tmp_path / "r").train(progress=False)
     with pytest.raises(ConfigError, match="holds a different run .*seed"):

@@ -14,9 +14,9 @@ from conftest import PAPER, ROOT
 from ddpg.export import export, load_checkpoint
 from ddpg.nets import init_net, quantize_net
 from ddpg.state import save_state
-from generator import numerics as nx
-from generator.golden import actor_forward
-from generator.spec import load_spec
+from generator.contract import numerics as nx
+from generator.contract.golden import actor_forward
+from generator.contract.spec import load_spec
 
 GCC = shutil.which("gcc") or "gcc"  # the supported machine has gcc; a missing one fails loudly
 

@@ -8,11 +8,11 @@ import pytest
 from conftest import PAPER, make_spec
 from pyref import pyref_job
 
-from generator import numerics as nx
-from generator.golden import Job, golden, output_shapes, reference
-from generator.inputs import make_job
-from generator.kernel import FloatArith, forward
-from generator.spec import load_spec
+from generator.contract import numerics as nx
+from generator.contract.golden import Job, golden, output_shapes, reference
+from generator.contract.kernel import FloatArith, forward
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
 
 SMALL = {
     "tiny": {},

@@ -14,11 +14,11 @@ import tree_sitter_java as tsj
 from conftest import ROOT
 from tree_sitter import Language, Parser
 
-from generator.cycles import stream_layout
-from generator.golden import param_shapes
-from generator.maxj import render_maxj
-from generator.plan import build_plan
-from generator.spec import load_spec
+from generator.contract.golden import param_shapes
+from generator.contract.spec import load_spec
+from generator.emit.maxj import render_maxj
+from generator.hw.cycles import stream_layout
+from generator.hw.plan import build_plan
 
 PARSER = Parser(Language(tsj.language()))
 

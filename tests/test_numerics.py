@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyref import PyFixed
 
-from generator import numerics as nx
-from generator.kernel import FixedArith
-from generator.spec import NumericSpec
+from generator.contract import numerics as nx
+from generator.contract.kernel import FixedArith
+from generator.contract.spec import NumericSpec
 
 FORMATS = [
     NumericSpec(8, 24, "floor"),

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from generator.cli import main as generator_main
-from generator.cycles import compute_cycles, cycle_report, pass_schedule
-from generator.errors import ConfigError
-from generator.golden import golden
-from generator.inputs import make_job
-from generator.kernel import FixedArith, gradient_job
-from generator.plan import build_plan
-from generator.planexec import run_plan
-from generator.spec import load_spec
+from generator.contract.errors import ConfigError
+from generator.contract.golden import golden
+from generator.contract.kernel import FixedArith, gradient_job
+from generator.contract.random_jobs import make_job
+from generator.contract.spec import load_spec
+from generator.hw.cycles import compute_cycles, cycle_report, pass_schedule
+from generator.hw.interpreter import run_plan
+from generator.hw.plan import build_plan
 
 CONFIGS = sorted(p.stem for p in Path("configs").glob("*.toml"))
 

@@ -12,10 +12,10 @@ import xml.etree.ElementTree as ET
 import pytest
 from conftest import ROOT
 
-from generator.cycles import cycle_report
-from generator.plan import build_plan
-from generator.report import predicted_issues, utilisation
-from generator.spec import load_spec
+from generator.contract.spec import load_spec
+from generator.flow.report import predicted_issues, utilisation
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import build_plan
 
 
 @pytest.fixture(scope="module")

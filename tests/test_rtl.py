@@ -15,10 +15,10 @@ import pytest
 
 from cosim.sim import tool_env
 from generator import __version__
-from generator.cycles import cycle_report
-from generator.plan import build_plan
-from generator.spec import load_spec
-from generator.verilog import render, write_design
+from generator.contract.spec import load_spec
+from generator.emit.verilog import render, write_design
+from generator.hw.cycles import cycle_report
+from generator.hw.plan import build_plan
 
 CONFIGS = sorted(p.stem for p in Path("configs").glob("*.toml"))
 SMALL = ["tiny", "q6_10"]

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from cosim.sim import build_sources, play
-from generator import numerics as nx
-from generator.kernel import FixedArith
-from generator.plan import build_plan
-from generator.spec import NumericSpec, load_spec
-from generator.verilog import render
+from generator.contract import numerics as nx
+from generator.contract.kernel import FixedArith
+from generator.contract.spec import NumericSpec, load_spec
+from generator.emit.verilog import render
+from generator.hw.plan import build_plan
 
 ROOT = Path("build/pe")
 FORMATS = {

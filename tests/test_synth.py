@@ -12,10 +12,10 @@ import sys
 import pytest
 from conftest import ROOT
 
-from generator.autok import FAMILIES
-from generator.plan import build_plan
-from generator.spec import load_spec
-from generator.synth import classify, read_stat, yosys_executable
+from generator.contract.spec import load_spec
+from generator.flow.synth import classify, read_stat, yosys_executable
+from generator.hw.autok import FAMILIES
+from generator.hw.plan import build_plan
 
 MICRO = """name = "micro"
 [network]
@@ -50,7 +50,7 @@ def test_classify_counts_cells_by_kind():
 
 
 def test_read_stat_rejects_text_output(tmp_path):
-    from generator.errors import ConfigError
+    from generator.contract.errors import ConfigError
 
     (tmp_path / "s.json").write_text("=== design ===\n  Number of cells: 3\n")
     with pytest.raises(ConfigError, match="cannot read Yosys statistics"):

@@ -16,16 +16,17 @@ from typing import Any
 
 import jinja2
 
-from . import __version__
-from . import numerics as nx
-from .autok import choice_record, estimates
-from .cycles import STATUS_WORDS, cycle_report
-from .errors import ConfigError
-from .golden import param_shapes
-from .plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
+from generator import __version__
+from generator.contract import numerics as nx
+from generator.contract.errors import ConfigError
+from generator.contract.golden import param_shapes
+from generator.hw.autok import choice_record, estimates
+from generator.hw.cycles import STATUS_WORDS, cycle_report
+from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
+
 from .templating import template_environment
 
-TEMPLATES = Path(__file__).resolve().parent.parent / "templates" / "verilog"
+TEMPLATES = Path(__file__).resolve().parents[2] / "templates" / "verilog"
 TOP = "pechain_top"
 
 # Parameterised modules, in dependency order: (file stem, purpose).

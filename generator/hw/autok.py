@@ -21,11 +21,12 @@ import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
-from .errors import ConfigError
+from generator.contract.errors import ConfigError
 
 if TYPE_CHECKING:
+    from generator.contract.spec import DesignSpec
+
     from .plan import Plan
-    from .spec import DesignSpec
 
 # DSP blocks of one W x W multiply, per family.
 # stratix-v: Intel, Stratix V Device Overview (ID 683258), 1.11 Table 11 (9x9 = 1/3 block,

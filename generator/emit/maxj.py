@@ -22,15 +22,16 @@ from typing import Any
 
 import jinja2
 
-from . import __version__
-from .cycles import STATUS_WORDS, compute_cycles, stream_layout
-from .errors import ConfigError
-from .golden import param_shapes
-from .numerics import quantize_scalar, tanh_table
-from .plan import Operand, Pass, Plan, operand_len
+from generator import __version__
+from generator.contract.errors import ConfigError
+from generator.contract.golden import param_shapes
+from generator.contract.numerics import quantize_scalar, tanh_table
+from generator.hw.cycles import STATUS_WORDS, compute_cycles, stream_layout
+from generator.hw.plan import Operand, Pass, Plan, operand_len
+
 from .templating import template_environment
 
-TEMPLATES = Path(__file__).resolve().parent.parent / "templates" / "maxj"
+TEMPLATES = Path(__file__).resolve().parents[2] / "templates" / "maxj"
 PACKAGE = "pechain"
 
 

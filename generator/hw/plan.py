@@ -24,10 +24,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .errors import ConfigError
-from .golden import param_shapes
-from .numerics import quantize_scalar
-from .spec import DesignSpec
+from generator.contract.errors import ConfigError
+from generator.contract.golden import param_shapes
+from generator.contract.numerics import quantize_scalar
+from generator.contract.spec import DesignSpec
 
 NETS = ("actor", "critic")
 

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from generator.contract.golden import Job, output_shapes
+
 from .cycles import STATUS_WORDS, stream_layout
-from .golden import Job, output_shapes
 from .plan import Plan
 
 REUSE_PARAMS = 1  # header bit 0

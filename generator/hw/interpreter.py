@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import numerics as nx
-from .golden import Job
+from generator.contract import numerics as nx
+from generator.contract.golden import Job
+
 from .plan import Collective, Dot, Operand, Pass, Plan, PostOp, WeightTap
 
 
@@ -109,7 +110,7 @@ class _State:
 
 def run_plan(plan: Plan, job: Job) -> dict[str, np.ndarray]:
     """The outputs the chain computes for ``job``, keyed like :func:`golden.output_shapes`."""
-    from .golden import output_shapes
+    from generator.contract.golden import output_shapes
 
     st = _State(plan, job)
     for p in plan.passes:

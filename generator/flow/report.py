@@ -15,11 +15,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .autok import DEVICES, choice_record, estimates
-from .cycles import cycle_report, pass_schedule
-from .errors import ConfigError
-from .plan import Pass, Plan, buffers_read, operand_len
+from generator import __version__
+from generator.contract.errors import ConfigError
+from generator.hw.autok import DEVICES, choice_record, estimates
+from generator.hw.cycles import cycle_report, pass_schedule
+from generator.hw.plan import Pass, Plan, buffers_read, operand_len
 
 COLOURS = {"D": "#d6e6f5", "C": "#d9efd3", "O": "#fbe3c8", "post": "#ececec"}
 PASS_COLOURS = ["#4e79a7", "#f28e2b", "#59a14f", "#e15759", "#76b7b2", "#edc948",

@@ -301,7 +301,7 @@ def _validate_numeric(n: NumericSpec, batch: int) -> None:
 
 
 def _validate_hardware(hw: dict[str, Any], given: dict[str, Any]) -> None:
-    from .autok import DEVICES
+    from generator.hw.autok import DEVICES
 
     if hw["k"] == "auto":
         if "k_pass" in given:
@@ -370,7 +370,7 @@ def build_spec(raw: dict[str, Any], source: str = "config") -> DesignSpec:
                 "accumulator; use more fractional bits, a narrower format or smaller layers"
             )
         if auto:
-            from .autok import choose_k
+            from generator.hw.autok import choose_k
 
             chosen = choose_k(spec).k
             spec = replace(spec, hardware=replace(

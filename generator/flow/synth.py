@@ -25,7 +25,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError
+from generator.contract.errors import ConfigError
 
 TOP = "pechain_top"
 
@@ -157,8 +157,8 @@ def _manifest(design: Path) -> dict[str, Any]:
 
 def plan_of_design(design: Path):
     """The plan of a generated design, rebuilt from its manifest's spec."""
-    from .plan import build_plan
-    from .spec import build_spec
+    from generator.contract.spec import build_spec
+    from generator.hw.plan import build_plan
 
     d = _manifest(design)["spec"]
     raw = {

@@ -1,0 +1,1 @@
+"""The numeric contract: spec, numerics, kernel semantics, file layout, golden model."""

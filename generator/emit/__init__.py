@@ -1,0 +1,1 @@
+"""Emitters: the Jinja2 environment, Verilog, MaxJ and firmware C."""

@@ -1,0 +1,1 @@
+"""Build flows: generate, Yosys synthesis, the design report."""
