@@ -25,8 +25,10 @@ from generator.contract.golden import golden
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import DesignSpec
 from generator.emit.verilog import write_design
+from generator.hw.autok import DEVICES, FAMILIES
 from generator.hw.cycles import cycle_report
-from generator.hw.plan import Plan, build_plan
+from generator.hw.design import elaborate
+from generator.hw.plan import Plan
 
 # The host link of the paper's platform (Maxeler MAX4: a Stratix-V on PCIe Gen2 x8).
 # Gen2: 5 GT/s per lane with 8b/10b coding = 4.0 GB/s per direction for 8 lanes; the
@@ -39,17 +41,21 @@ PCIE_BPS = PCIE_RAW_BPS * PCIE_EFFICIENCY  # 3.2 GB/s
 PCIE_NOTE = ("PCIe Gen2 x8: 5 GT/s x 8 lanes, 8b/10b -> 4.0 GB/s per direction; 80% "
              "effective after packet overhead (assumed) = 3.2 GB/s; latency not modelled")
 
-# The paper's Stratix-V (Table II): 3926 18x18 multipliers; a 32x32 product takes four.
-STRATIX_V_18X18 = 3926
-PRODUCTS_PER_32X32 = 4
+# The paper's Stratix-V (Table II), from the generator's device and DSP-cost tables: 1963
+# variable-precision blocks of two 18x18 multipliers = 3926 18x18 multipliers; a 32x32
+# product takes four.
+STRATIX_V = DEVICES["stratix-v-5sgsd8"]
+_PER_18X18 = FAMILIES[STRATIX_V.family].per_multiplier(18)  # DSP blocks of one 18x18 multiply
+STRATIX_V_18X18 = round(STRATIX_V.dsp / _PER_18X18)  # 3926
+PRODUCTS_PER_32X32 = round(FAMILIES[STRATIX_V.family].per_multiplier(32) / _PER_18X18)  # 4
 STRATIX_V_32X32 = STRATIX_V_18X18 // PRODUCTS_PER_32X32  # 981
 
 
 def design(spec: DesignSpec, root: Path) -> tuple[Plan, Path]:
-    plan = build_plan(spec)
+    elaborated = elaborate(spec)
     out = root / spec.name
-    write_design(plan, out)
-    return plan, out
+    write_design(elaborated, out)
+    return elaborated.plan, out
 
 
 def link_bytes(plan: Plan, reuse: bool = False) -> tuple[int, int]:

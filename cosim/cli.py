@@ -20,16 +20,17 @@ from generator.contract.npzio import load_job, save_outputs
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import load_spec
 from generator.emit.verilog import write_design
-from generator.hw.plan import build_plan
-from generator.hw.stream import STATUS_NAMES
-from generator.hwcli import describe
+from generator.flow.build import describe, refresh_report
+from generator.hw.design import elaborate
+from generator.hw.manifest import load_design
+from generator.hw.stream import cycle_budget, decode_result, encode_job, status_text, stream_layout
 
-from .driver import load_design, run_jobs
+from .driver import run_jobs
 from .sim import SIMULATORS, build
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    plan = load_design(args.design)
+    plan = load_design(args.design).plan
     job = load_job(plan.spec, args.inputs)
     out = Path(args.out)
     waves = out.with_suffix(".vcd" if args.sim == "verilator" else ".fst") if args.waves else None
@@ -37,7 +38,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     (run,) = run_jobs(b, plan, [(job, False)], waves_to=waves)
     if run.result.outputs is None:
         raise ConfigError(f"the hardware reported status {run.result.status} "
-                          f"({STATUS_NAMES.get(run.result.status, 'unknown')})")
+                          f"({status_text(run.result.status)})")
     arrays = dict(run.result.outputs)
     arrays["cycles_compute"] = np.array(run.result.compute_cycles)
     arrays["cycles_job"] = np.array(run.job_cycles)
@@ -50,11 +51,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     spec = load_spec(args.config)
-    plan = build_plan(spec)
+    design = elaborate(spec)
+    plan = design.plan
     out = Path(args.out) if args.out else Path("hw_out") / spec.name
-    write_design(plan, out)
+    write_design(design, out)
     print(f"generated {out} from {args.config}")
-    for line in describe(plan):
+    for line in describe(design):
         print("  " + line)
     print(f"building the RTL with {args.sim} (cached after the first time) ...")
     b = build(out, args.sim)
@@ -83,19 +85,15 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_timeline(args: argparse.Namespace) -> int:
     import json
 
-    from generator.flow.report import write_report
-    from generator.hw.cycles import stream_layout
-    from generator.hw.stream import decode_result, encode_job
-
     from .sim import play
 
     design = Path(args.design)
-    plan = load_design(design)
+    elaborated = load_design(design)
+    plan = elaborated.plan
     b = build(design, args.sim)
     words = encode_job(plan, make_job(plan.spec, seed=args.seed))
     res = play(b, {"phases": [{"jobs": [words]}], "stall": None, "trace": [
-        p.name for p in plan.passes], "cycle_budget": 4 * (len(words) + plan.result_words)
-        + 50_000})
+        p.name for p in plan.passes], "cycle_budget": cycle_budget(plan, len(words))})
     result = decode_result(plan, res["frames"][0])
     if result.outputs is None:
         raise ConfigError(f"the hardware reported status {result.status}")
@@ -110,7 +108,7 @@ def _cmd_timeline(args: argparse.Namespace) -> int:
     busy = sum(len(v) for v in issues.values())
     print(f"wrote {design / 'timeline.json'}: {result.compute_cycles} compute cycles, "
           f"{busy} group issues over {len(issues)} passes")
-    print(f"refreshed {', '.join(map(str, write_report(plan, design)))}")
+    print(f"refreshed {', '.join(map(str, refresh_report(design, elaborated)))}")
     return 0
 
 

@@ -2,41 +2,15 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from generator.contract.errors import ConfigError
-from generator.contract.golden import Job
-from generator.contract.spec import build_spec
-from generator.hw.plan import Plan, build_plan
-from generator.hw.stream import JobResult, decode_result, encode_job
+from generator.contract.layout import Job
+from generator.hw.plan import Plan
+from generator.hw.stream import JobResult, cycle_budget, decode_result, encode_job
 
 from .sim import Build, play
-
-
-def load_design(design_dir: str | Path) -> Plan:
-    """The plan of a generated design, rebuilt from its manifest's spec."""
-    path = Path(design_dir) / "manifest.json"
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(
-            f"{design_dir} is not a generated design (no manifest.json); "
-            "run 'python -m generator generate CONFIG --out DIR' first"
-        ) from None
-    except (OSError, ValueError) as err:
-        raise ConfigError(f"cannot read {path}: {err}") from None
-    d = doc["spec"]
-    raw = {
-        "name": d["name"],
-        "network": {k: d[k] for k in ("state_size", "action_size", "batch")}
-        | {"actor_hidden": d["actor_hidden"], "critic_hidden": d["critic_hidden"]},
-        "numeric": d["numeric"],
-        "hardware": d["hardware"],
-    }
-    return build_plan(build_spec(raw, source=str(path)))
 
 
 @dataclass(frozen=True)
@@ -69,8 +43,7 @@ def run_phases(
     request = {
         "phases": phases,
         "stall": stall,
-        # generous: every word twice over at one word a cycle, plus the compute
-        "cycle_budget": 4 * (words + plan.result_words) + 50_000,
+        "cycle_budget": cycle_budget(plan, words),
     }
     res = play(build, request, waves_to)
     runs = []

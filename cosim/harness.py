@@ -30,15 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
-from generator.contract.errors import ConfigError
-from generator.contract.golden import Job
+from generator.contract.layout import Job
 from generator.contract.spec import DesignSpec
-from generator.emit.verilog import TOP, manifest, render, write_design
-from generator.hw.plan import Plan, build_plan
-from generator.hw.stream import STATUS_NAMES, STATUS_OK, JobResult, decode_result, encode_job
+from generator.emit.verilog import render, write_design
+from generator.hw import stream as protocol
+from generator.hw.design import TOP, Design, elaborate
+from generator.hw.manifest import load_design, manifest
+from generator.hw.plan import Plan
+from generator.hw.stream import STATUS_OK, JobResult, decode_result, encode_job, status_text
 
-from .driver import load_design
-from .sim import _verilator_root, rtl_sources, tool_env
+from .sim import VERILATOR_FLAGS, _verilator_root, rtl_sources, tool_env
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD_ROOT = ROOT / "build" / "rtl"
@@ -47,8 +48,7 @@ EXE = "stream_harness"
 MAGIC, VERSION = 0x4E484350, 1  # "PCHN", protocol version
 
 # Speed matters here (a job is ten thousand cycles or more): optimise the model fully.
-VERILATOR_ARGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal",
-                  "--top-module", TOP)
+VERILATOR_ARGS = (*VERILATOR_FLAGS, "--top-module", TOP)
 CXX_OPT = "-O2"
 
 
@@ -67,24 +67,23 @@ def _locked(root: Path) -> Iterator[None]:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def design_for(spec: DesignSpec, root: Path = BUILD_ROOT) -> Path:
+def design_for(design: Design, root: Path = BUILD_ROOT) -> Path:
     """The generated design of ``spec`` (``rtl/``, ``files.f``, ``manifest.json``).
 
     The cache is keyed by the generated text, so a changed template or generator
     gives a fresh design rather than a stale one.
     """
     root = Path(root).resolve()
-    plan = build_plan(spec)
-    files = render(plan)
-    h = hashlib.sha256(json.dumps(manifest(plan, list(files)), sort_keys=True).encode())
+    files = render(design)
+    h = hashlib.sha256(json.dumps(manifest(design, list(files)), sort_keys=True).encode())
     for name, text in files.items():
         h.update(name.encode())
         h.update(text.encode())
-    out = root / "designs" / f"{spec.name}-{h.hexdigest()[:12]}"
+    out = root / "designs" / f"{design.spec.name}-{h.hexdigest()[:12]}"
     with _locked(root):
         if not (out / "manifest.json").is_file():
             tmp = Path(tempfile.mkdtemp(prefix=".gen-", dir=root))
-            write_design(plan, tmp)
+            write_design(design, tmp)
             out.parent.mkdir(parents=True, exist_ok=True)
             tmp.rename(out)
     return out
@@ -96,11 +95,8 @@ def _verilator_version() -> str:
 
 
 def _make_env() -> dict[str, str]:
-    tool_env()
-    env = dict(os.environ)
-    env["MAKEFLAGS"] = (f"CFG_CXXFLAGS_PCH_I=-include OPT_FAST={CXX_OPT} OPT_SLOW=-O1 "
-                        f"OPT_GLOBAL={CXX_OPT}")
-    return env
+    return tool_env(f"CFG_CXXFLAGS_PCH_I=-include OPT_FAST={CXX_OPT} OPT_SLOW=-O1 "
+                    f"OPT_GLOBAL={CXX_OPT}")
 
 
 def build_harness(design_dir: str | Path, root: Path = BUILD_ROOT) -> Path:
@@ -151,10 +147,8 @@ class StreamHarness:
         self.plan = plan
         self.words_per_beat = plan.spec.hardware.stream_words
         self.timeout = timeout  # seconds to wait for any reply
-        if cycle_budget is None:  # generous: every word four times over, plus the compute
-            max_words = 1 + plan.param_words + plan.batch_words + self.words_per_beat * 3
-            cycle_budget = 4 * (max_words + plan.result_words) + 50_000
-        self.cycle_budget = cycle_budget
+        self.cycle_budget = (cycle_budget if cycle_budget is not None
+                             else protocol.cycle_budget(plan, protocol.max_job_words(plan)))
         self.jobs = 0  # frames received
         self.sim_cycles = 0  # cycles simulated so far, as the harness last reported
         self._stderr = tempfile.TemporaryFile()
@@ -236,7 +230,7 @@ class StreamHarness:
         result, _ = self.run_job(job, reuse_params)
         if result.status != STATUS_OK or result.outputs is None:
             raise HarnessError(f"the RTL reported status {result.status} "
-                               f"({STATUS_NAMES.get(result.status, 'unknown')})")
+                               f"({status_text(result.status)})")
         return result.outputs
 
     def close(self, kill: bool = False) -> None:
@@ -271,9 +265,6 @@ class StreamHarness:
 def open_harness(spec: DesignSpec, root: Path = BUILD_ROOT, timeout: float = 120.0
                  ) -> StreamHarness:
     """Generate ``spec``'s design (cached), build its harness (cached) and start it."""
-    design = design_for(spec, root)
-    exe = build_harness(design, root)
-    plan = load_design(design)
-    if plan.spec != spec:
-        raise ConfigError(f"{design} does not hold the design of spec {spec.name!r}")
-    return StreamHarness(exe, plan, timeout)
+    design = elaborate(spec)
+    exe = build_harness(design_for(design, root), root)
+    return StreamHarness(exe, design.plan, timeout)

@@ -2,29 +2,24 @@
 
 The generated ``policy.c`` implements the actor forward pass of the numeric
 contract (``docs/numerics.md``) with int32 values and int64 accumulators, from
-the checkpoint's master weights quantised exactly as the training backend did.
+the checkpoint's master weights quantised exactly as the training backend did;
+the C itself is rendered by :mod:`generator.emit.firmware`.
 """
 
 from __future__ import annotations
 
-import shutil
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from jinja2 import Environment, FileSystemLoader, StrictUndefined
 
-from generator import __version__
-from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
 from generator.contract.spec import DesignSpec, build_spec
+from generator.emit import firmware
 
 from .nets import Net, quantize_net
 from .state import load_state
-
-TEMPLATES = Path(__file__).resolve().parent.parent / "templates" / "firmware"
-FIRMWARE = Path(__file__).resolve().parent.parent / "firmware"
 
 
 @dataclass
@@ -51,24 +46,9 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
 
 def render_policy(ckpt: Checkpoint) -> dict[str, str]:
     """The generated C files, by name."""
-    spec, n = ckpt.spec, ckpt.spec.numeric
-    raw = quantize_net(ckpt.actor, n)
-    sizes = spec.actor_sizes
-    layers = [
-        {"n_in": sizes[i], "n_out": sizes[i + 1], "w": w.tolist(), "b": b.tolist(),
-         "act": "tanh" if i == len(raw) - 1 else "ReLU"}
-        for i, (w, b) in enumerate(raw)
-    ]
-    env = Environment(loader=FileSystemLoader(TEMPLATES), undefined=StrictUndefined,
-                      keep_trailing_newline=True)
-    context = {
-        "checkpoint": f"{ckpt.path.name} (task {ckpt.task}, episode {ckpt.episode})",
-        "spec": spec, "n": n, "numeric": n.describe(), "config_hash": spec.config_hash()[:16],
-        "version": __version__, "table": nx.tanh_table(n).tolist(), "layers": layers,
-        "r_raw": int(n.tanh_range * n.one),
-    }
-    return {name: env.get_template(f"{name}.j2").render(**context)
-            for name in ("policy.h", "policy.c")}
+    raw = quantize_net(ckpt.actor, ckpt.spec.numeric)
+    described = f"{ckpt.path.name} (task {ckpt.task}, episode {ckpt.episode})"
+    return firmware.render_policy(ckpt.spec, raw, described)
 
 
 def export(checkpoint: str | Path, out_dir: str | Path) -> list[Path]:
@@ -80,8 +60,8 @@ def export(checkpoint: str | Path, out_dir: str | Path) -> list[Path]:
         for name, text in render_policy(ckpt).items():
             (out / name).write_text(text)
             written.append(out / name)
-        shutil.copy(FIRMWARE / "control_loop.c", out / "control_loop.c")
-        written.append(out / "control_loop.c")
+        (out / firmware.CONTROL_LOOP).write_bytes(firmware.control_loop())
+        written.append(out / firmware.CONTROL_LOOP)
     except OSError as err:
         raise ConfigError(f"cannot write to {out}: {err}") from None
     return written

@@ -1,4 +1,4 @@
-"""``python -m generator``: golden model, input sets and the demo from the command line.
+"""``python -m generator``: golden model, input sets, the demo, generate and synth.
 
 Every user error (bad config, bad npz, bad path) prints one ``error:`` line and
 exits with status 2; argparse does the same for malformed arguments.
@@ -7,18 +7,22 @@ exits with status 2; argparse does the same for malformed arguments.
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 
 from generator import __version__
-from generator.contract.errors import run_cli
+from generator.contract.errors import ConfigError, run_cli
 from generator.contract.golden import golden, reference
 from generator.contract.npzio import load_job, save_job, save_outputs
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import load_spec
-
-from . import hwcli
+from generator.flow import synth
+from generator.flow.build import BACKENDS, describe, generate, refresh_report
+from generator.hw.autok import describe_choice
+from generator.hw.manifest import load_design
 
 
 def _cmd_inputs(args: argparse.Namespace) -> int:
@@ -63,6 +67,55 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
+    return value
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    if args.backend not in BACKENDS:
+        raise ConfigError(f"unknown backend {args.backend!r}; allowed: {', '.join(BACKENDS)}")
+    spec = load_spec(args.config)
+    out = Path(args.out) if args.out else Path("hw_out") / spec.name
+    g = generate(spec, out, args.backend)
+    print(f"wrote {len(g.rtl)} RTL files, rtl/files.f and manifest.json to {out}")
+    if g.maxj:
+        print(f"wrote {len(g.maxj)} MaxJ files to {out / 'maxj'} (NOT compiled: MaxCompiler is "
+              "not available here; checked to parse as Java)")
+    print(f"wrote {', '.join(str(p) for p in g.report)}")
+    for line in describe(g.design) + describe_choice(g.design.spec, g.design.choice):
+        print(line)
+    return 0
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    design = Path(args.design)
+    elaborated = load_design(design)
+    targets = args.target or ["xc7"]
+    for t in targets:
+        if t not in synth.TARGETS:
+            raise ConfigError(f"unknown synthesis target {t!r}; allowed: "
+                              f"{', '.join(synth.TARGETS)}")
+    exe = synth.resolve_yosys(args.yosys)
+    for t in targets:
+        how = " per module" if args.per_module else ""
+        print(f"yosys {t} ({exe}): {synth.TARGETS[t][0]}{how} ...", flush=True)
+        res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys,
+                              per_module=args.per_module, jobs=args.jobs)
+        print(f"  {res['dsp']:g} DSP ({res['dsp_unit']}), {res['lut']} LUT ({res['lut_unit']}), "
+              f"{res['ff']} FF, {res['bram']:g} BRAM ({res['bram_unit']}); "
+              f"{res['seconds']:.0f} s; stat -json in {design / 'synth' / t / 'stat.json'}")
+        # after every target, so a long run's finished targets show at once
+        reports = ", ".join(map(str, refresh_report(design, elaborated)))
+        print(f"updated {design / 'manifest.json'} and {reports}", flush=True)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m generator", description=__doc__.splitlines()[0]
@@ -88,7 +141,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_cmd_demo)
 
-    hwcli.register(sub)
+    p = sub.add_parser("generate", help="emit the RTL of a design (rtl/, manifest.json)")
+    p.add_argument("config", nargs="?", default="configs/paper.toml")
+    p.add_argument("--out", help="output folder (default: hw_out/<design name>)")
+    p.add_argument("--backend", default="both",
+                   help="verilog, maxj (a MaxCompiler kernel + MAX4 manager in maxj/, never "
+                        "compiled here) or both (default); rtl/ and the manifest are always "
+                        "written")
+    p.set_defaults(run=_cmd_generate)
+    p = sub.add_parser("synth", help="resource counts of a generated design from Yosys")
+    p.add_argument("design", help="a generated design folder (python -m generator generate)")
+    p.add_argument("--target", action="append",
+                   help=f"one of {', '.join(synth.TARGETS)}; repeat for several (default xc7)")
+    p.add_argument("--timeout", type=float, default=None, help="seconds per Yosys run")
+    p.add_argument("--per-module", action="store_true",
+                   help="synthesise each module the top instantiates on its own (out of "
+                        "context) and add them up: memory bounded by the largest module, "
+                        "runs in parallel, no optimisation across those module boundaries")
+    p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+                   help="parallel Yosys runs with --per-module (default: the CPU count)")
+    p.add_argument("--yosys", default="yowasp",
+                   help="yowasp (default: the PyPI WebAssembly build, at most 4 GiB of memory) "
+                        "or a native Yosys command or path, e.g. yosys (make tools installs "
+                        "Debian's)")
+    p.set_defaults(run=_cmd_synth)
     return parser
 
 

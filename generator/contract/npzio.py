@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
-from .golden import Job, input_shapes, output_shapes
+from .layout import Job, input_shapes, output_shapes
 from .spec import DesignSpec
 
 

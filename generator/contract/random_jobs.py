@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import numerics as nx
-from .golden import Job, input_shapes
+from .layout import Job, input_shapes
 from .spec import DesignSpec
 
 

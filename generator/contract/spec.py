@@ -11,7 +11,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -75,8 +75,9 @@ class HardwareSpec:
     k: int = 4  # PE parallelism: stream elements handled per cycle, for every pass
     k_pass: tuple[tuple[str, int], ...] = ()  # per-pass overrides of k, sorted by pass name
     stream_bits: int = 32  # AXI4-Stream tdata width, a multiple of 32
-    # k = "auto": K per pass chosen by generator/autok.py within a DSP budget (the chosen K
-    # are then in k_pass and k is their largest); dsp_budget 0 = the device's DSP count
+    # k = "auto" is a request: generator.hw.design.elaborate chooses each pass's K within a
+    # DSP budget (the elaborated spec has them in k_pass, k their largest); dsp_budget 0 =
+    # the device's DSP count
     k_auto: bool = False
     dsp_budget: int = 0
     device: str = ""
@@ -301,8 +302,8 @@ def _validate_numeric(n: NumericSpec, batch: int) -> None:
 
 
 def _validate_hardware(hw: dict[str, Any], given: dict[str, Any]) -> None:
-    from generator.hw.autok import DEVICES
-
+    # which devices exist is the hardware layer's knowledge (generator.hw.devices): a
+    # device name is checked when the design is elaborated
     if hw["k"] == "auto":
         if "k_pass" in given:
             raise ConfigError(
@@ -312,7 +313,8 @@ def _validate_hardware(hw: dict[str, Any], given: dict[str, Any]) -> None:
         if "dsp_budget" not in given and "device" not in given:
             raise ConfigError(
                 "'hardware.k' = \"auto\" needs a DSP budget: set 'hardware.dsp_budget' "
-                f"(Stratix-V DSP blocks) or 'hardware.device' (one of {', '.join(DEVICES)})"
+                "(Stratix-V DSP blocks) or 'hardware.device' (a device name, e.g. "
+                "stratix-v-5sgsd8)"
             )
     else:
         for key in ("dsp_budget", "device"):
@@ -321,11 +323,6 @@ def _validate_hardware(hw: dict[str, Any], given: dict[str, Any]) -> None:
                     f"'hardware.{key}' is only used with k = \"auto\"; set k = \"auto\" or "
                     f"remove '{key}'"
                 )
-    if "device" in given and hw["device"] not in DEVICES:
-        raise ConfigError(
-            f"'hardware.device' = {hw['device']!r} is not a known device; allowed: "
-            f"{', '.join(DEVICES)}"
-        )
     bits = hw["stream_bits"]
     if bits % STREAM_WORD_BITS or not STREAM_WORD_BITS <= bits <= MAX_STREAM_BITS:
         raise ConfigError(
@@ -348,7 +345,7 @@ def build_spec(raw: dict[str, Any], source: str = "config") -> DesignSpec:
         _validate_hardware(hw, given)
         auto = hw["k"] == "auto"
         if auto:
-            hw["k"] = 1  # resolved below, once the spec exists
+            hw["k"] = 1  # a request: generator.hw.design.elaborate chooses every pass's K
         hw["k_auto"] = auto
         numeric = NumericSpec(**num)
         _validate_numeric(numeric, net["batch"])
@@ -369,15 +366,24 @@ def build_spec(raw: dict[str, Any], source: str = "config") -> DesignSpec:
                 f"{numeric.frac_bits} can reach {acc:.3e}, which is not exact in a 64-bit "
                 "accumulator; use more fractional bits, a narrower format or smaller layers"
             )
-        if auto:
-            from generator.hw.autok import choose_k
-
-            chosen = choose_k(spec).k
-            spec = replace(spec, hardware=replace(
-                spec.hardware, k=max(chosen.values()), k_pass=tuple(sorted(chosen.items()))))
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
     return spec
+
+
+def spec_from_dict(d: dict[str, Any], source: str = "spec") -> DesignSpec:
+    """The inverse of :meth:`DesignSpec.to_dict` (as stored in a design's manifest)."""
+    try:
+        raw = {
+            "name": d["name"],
+            "network": {k: d[k] for k in ("state_size", "action_size", "batch", "actor_hidden",
+                                          "critic_hidden")},
+            "numeric": d["numeric"],
+            "hardware": d["hardware"],
+        }
+    except (KeyError, TypeError) as err:
+        raise ConfigError(f"{source}: not a design spec (missing {err})") from None
+    return build_spec(raw, source=source)
 
 
 def load_spec(path: str | Path) -> DesignSpec:

@@ -24,14 +24,15 @@ import jinja2
 
 from generator import __version__
 from generator.contract.errors import ConfigError
-from generator.contract.golden import param_shapes
+from generator.contract.layout import param_shapes
 from generator.contract.numerics import quantize_scalar, tanh_table
-from generator.hw.cycles import STATUS_WORDS, compute_cycles, stream_layout
+from generator.hw.cycles import compute_cycles
 from generator.hw.plan import Operand, Pass, Plan, operand_len
+from generator.hw.stream import STATUS_WORDS, stream_layout
 
 from .templating import template_environment
 
-TEMPLATES = Path(__file__).resolve().parents[2] / "templates" / "maxj"
+TEMPLATES = "maxj"  # templates/maxj/, packaged as generator.templates
 PACKAGE = "pechain"
 
 

@@ -1,4 +1,5 @@
-"""Verilog emitter: a :class:`~generator.plan.Plan` -> ``rtl/`` files, file list, manifest.
+"""Verilog emitter: a :class:`~generator.hw.design.Design` -> ``rtl/`` files, file list,
+manifest.
 
 Fixed parameterised modules (multiplier, PEs, stores, sequencer) are rendered with
 just their header; the templates produce what varies with the config: one module
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -19,15 +19,16 @@ import jinja2
 from generator import __version__
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
-from generator.contract.golden import param_shapes
-from generator.hw.autok import choice_record, estimates
-from generator.hw.cycles import STATUS_WORDS, cycle_report
+from generator.contract.layout import param_shapes, parse_key
+from generator.hw.cycles import cycle_report
+from generator.hw.design import Design
+from generator.hw.manifest import MANIFEST, manifest
 from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
+from generator.hw.stream import STATUS_WORDS, Status
 
 from .templating import template_environment
 
-TEMPLATES = Path(__file__).resolve().parents[2] / "templates" / "verilog"
-TOP = "pechain_top"
+TEMPLATES = "verilog"  # templates/verilog/, packaged as generator.templates
 
 # Parameterised modules, in dependency order: (file stem, purpose).
 _FIXED = [
@@ -135,8 +136,9 @@ class _PassView:
                 parts.append(f"{'ReLU(' if seg.relu else ''}{seg.buffer}{rng}"
                              f"{')' if seg.relu else ''}")
             offset += seg.length
+        what = ", ".join(parts)
         self.operands.append({"wire": wire, "length": offset, "stage": stage,
-                              "segments": segs, "comment": f"{tag}: " + ", ".join(parts)})
+                              "segments": segs, "what": what, "comment": f"{tag}: {what}"})
         return wire
 
     def _tap(self, tap: WeightTap) -> dict[str, Any]:
@@ -159,7 +161,7 @@ class _PassView:
             "bias_padded": _zero_pad(_port(dot.bias, "w_"), self.pad_words) if dot.bias else None,
             "acc_width": _acc_width(dot.n + 1, self.pw),
             "comment": f"{'sat(b + ' if dot.bias else 'sat('}{what} of {dot.tap.matrix} . "
-                       f"{self.operands[-1]['comment'].split(': ', 1)[1]})",
+                       f"{self.operands[-1]['what']})",
         }
 
     def _grad(self, key: str, lanes: int, term_width: int) -> str:
@@ -196,13 +198,13 @@ class _PassView:
             prefix = self._grad(o.grad, k * _op_len(o.x), self.pw)
             self.outer_sk.append({"prefix": prefix, "x": x, "cols": _op_len(o.x),
                                   "comment": f"{o.grad}[l, :] += stream_l x "
-                                             f"{self.operands[-1]['comment'].split(': ')[1]}"})
+                                             f"{self.operands[-1]['what']}"})
         self.outer_ks = []
         for o in p.outer_ks:
             d = self._operand(o.d, 2, _port(o.grad.removeprefix("grad."), "d_"))
-            dc = self.operands[-1]["comment"].split(": ")[1]
+            dc = self.operands[-1]["what"]
             x = self._operand(o.x, 2, _port(o.grad.removeprefix("grad."), "xs_"))
-            xc = self.operands[-1]["comment"].split(": ")[1]
+            xc = self.operands[-1]["what"]
             prefix = self._grad(o.grad, _op_len(o.d) * k, self.pw)
             self.outer_ks.append({"prefix": prefix, "d": d, "x": x, "rows": _op_len(o.d),
                                   "comment": f"{o.grad}[:, l] += {dc} x {xc}[l]"})
@@ -330,8 +332,9 @@ def _environment() -> jinja2.Environment:
     return env
 
 
-def render(plan: Plan) -> dict[str, str]:
+def render(design: Design) -> dict[str, str]:
     """All RTL files of the design: file name -> text."""
+    plan = design.plan
     spec, n = plan.spec, plan.spec.numeric
     env = _environment()
     common = {
@@ -361,7 +364,7 @@ def render(plan: Plan) -> dict[str, str]:
     for v in views:
         emit(v.module, "pass.sv.j2", f"{v.summary} of the PE chain", p=v.context())
 
-    emit(TOP, "top.sv.j2", "top level: AXI4-Stream job interface and the PE chain",
+    emit(design.top, "top.sv.j2", "top level: AXI4-Stream job interface and the PE chain",
          **_top_context(plan, views))
     return files
 
@@ -390,7 +393,8 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
     stores = []
     for i, st in enumerate(plan.stores):
         prefix = _port(st.key.removeprefix("grad."), "g_")
-        outer = st.key.startswith("grad.") and ".w" in st.key
+        key = parse_key(st.key)
+        outer = key is not None and key.is_weight
         term_width = pw if outer else n.width
         span = st.cols if st.by_col else st.rows
         lanes = st.rows * st.k if st.by_col else st.k * st.cols
@@ -414,88 +418,32 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
         "result_words": plan.result_words, "beat_width": _clog2(beats),
         "weights": weights, "batch_buffers": batch_buffers, "buffers": buffers,
         "passes": [v.context() for v in views], "stores": stores,
-        "status_beats": status_beats,
+        "status_beats": status_beats, "status_codes": _status_localparams(),
     }
 
 
-def manifest(plan: Plan, files: list[str]) -> dict[str, Any]:
-    """Everything a host or a reader needs about the generated design."""
-    spec = plan.spec
-    rep = cycle_report(plan)
-    lay = rep.layout
-    param_layout = [{"key": k, "shape": list(s)} for k, s in param_shapes(spec).items()]
-    return {
-        "generator": f"pechain {__version__}",
-        "config_hash": spec.config_hash(),
-        "spec": spec.to_dict(),
-        "top": TOP,
-        "files": files,
-        "ports": {
-            "clk": "clock", "rst": "synchronous reset, active high",
-            "s_axis": {"tdata_bits": spec.hardware.stream_bits, "signals": [
-                "tdata", "tvalid", "tready", "tlast"]},
-            "m_axis": {"tdata_bits": spec.hardware.stream_bits, "signals": [
-                "tdata", "tvalid", "tready", "tlast"]},
-        },
-        "stream": {
-            "word_bits": 32,
-            "words_per_beat": lay.words_per_beat,
-            "input": [
-                {"section": "header", "beats": lay.header_beats,
-                 "words": ["bit 0: reuse the loaded parameters; bits 31..1: zero"]},
-                {"section": "parameters", "beats": lay.param_beats, "words": plan.param_words,
-                 "layout": param_layout, "order": "row-major, keys in this order",
-                 "present": "only when the header's reuse bit is 0"},
-                {"section": "minibatch", "beats": lay.batch_beats, "words": plan.batch_words,
-                 "layout": [{"key": "s", "shape": [spec.batch, spec.state_size]},
-                            {"key": "a", "shape": [spec.batch, spec.action_size]},
-                            {"key": "y", "shape": [spec.batch]}],
-                 "order": "row-major, keys in this order; tlast on the last beat"},
-            ],
-            "output": [
-                {"section": "status", "beats": lay.status_beats,
-                 "words": ["status code", "compute cycles"]},
-                {"section": "results", "beats": lay.result_beats, "words": plan.result_words,
-                 "layout": [{"key": st.key, "shape": [st.rows, st.cols] if st.key.endswith(
-                     tuple(f"w{i}" for i in range(10))) else [st.rows * st.cols]}
-                     for st in plan.stores],
-                 "present": "only when the status code is 0"},
-            ],
-            "padding": "each section starts on a new beat; unused words of its last beat "
-                       "are zero on output and ignored on input",
-            "status_codes": {"0": "ok", "1": "stream ended (tlast) before the job was complete",
-                             "2": "no tlast on the job's last beat: the rest up to tlast is "
-                                  "discarded", "3": "reuse requested but no parameters loaded",
-                             "4": "header has reserved bits set"},
-        },
-        "passes": [
-            {"name": p.name, "length": p.length, "k": p.k, "cycles_per_sample": p.groups,
-             "latency": p.latency, "deps": list(p.deps), "multipliers": p.multipliers,
-             "multipliers_by_pe": p.multiplier_groups()}
-            for p in plan.passes
-        ],
-        "multipliers": plan.multipliers,
-        "multiplications_per_job": plan.multiplications_per_job,
-        "cycles": {
-            "compute": rep.compute,
-            "job": rep.job,
-            "job_reuse_params": rep.job_reuse,
-            "ideal_compute": round(rep.ideal, 3),
-            "compute_over_ideal": round(rep.ratio, 4),
-            "layout": asdict(lay),
-        },
-        # DSP blocks of the plan's multipliers per family; synthesis adds "yosys"
-        "resources": {"estimate": estimates(plan)},
-        **({"auto_k": auto} if (auto := choice_record(spec)) else {}),
-    }
+def _status_localparams(indent: int = 21, width: int = 100) -> str:
+    """``ST_OK = 4'd0, ...`` from the stream protocol's status table, wrapped at ``width``
+    columns after the ``indent`` columns of ``    localparam [3:0] ``."""
+    items = [f"ST_{s.name} = 4'd{s.value}" for s in Status]
+    lines, line = [], ""
+    for i, item in enumerate(items):
+        piece = item + ("," if i < len(items) - 1 else ";")
+        if line and indent + len(line) + 1 + len(piece) > width:
+            lines.append(line)
+            line = piece
+        else:
+            line = f"{line} {piece}" if line else piece
+    lines.append(line)
+    return ("\n" + " " * indent).join(lines)
 
 
-def write_design(plan: Plan, out: str | Path) -> list[Path]:
+def write_design(design: Design, out: str | Path) -> list[Path]:
     """Write ``out/rtl/*.sv``, ``out/rtl/files.f`` and ``out/manifest.json``."""
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"output path exists and is not a directory: {out_dir}")
-    files = render(plan)
+    files = render(design)
     rtl = out_dir / "rtl"
     try:
         rtl.mkdir(parents=True, exist_ok=True)
@@ -506,8 +454,8 @@ def write_design(plan: Plan, out: str | Path) -> list[Path]:
             written.append(path)
         order = list(files)  # dependency order: leaf modules first, the top last
         (rtl / "files.f").write_text("".join(f"{name}\n" for name in order), encoding="utf-8")
-        doc = manifest(plan, [f"rtl/{name}" for name in order])
-        (out_dir / "manifest.json").write_text(
+        doc = manifest(design, [f"rtl/{name}" for name in order])
+        (out_dir / MANIFEST).write_text(
             json.dumps(doc, indent=2, sort_keys=True) + "\n", encoding="utf-8"
         )
     except OSError as err:

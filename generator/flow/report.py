@@ -17,8 +17,10 @@ from typing import Any
 
 from generator import __version__
 from generator.contract.errors import ConfigError
-from generator.hw.autok import DEVICES, choice_record, estimates
+from generator.hw.autok import choice_record
 from generator.hw.cycles import cycle_report, pass_schedule
+from generator.hw.design import Design
+from generator.hw.devices import DEVICES, estimates
 from generator.hw.plan import Pass, Plan, buffers_read, operand_len
 
 COLOURS = {"D": "#d6e6f5", "C": "#d9efd3", "O": "#fbe3c8", "post": "#ececec"}
@@ -261,15 +263,11 @@ def timeline_svg(plan: Plan, issues: dict[str, list[list[int]]], compute: int,
 # --- the report -----------------------------------------------------------------------------
 
 
-def _table(head: list[str], rows: list[list[object]]) -> tuple[list[str], list[object]]:
-    return head, rows
-
-
-def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
+def _sections(design: Design, man: dict[str, Any], tl: dict[str, Any] | None
+              ) -> list[tuple[str, list[Any]]]:
     """[(heading, blocks)]; a block is a str paragraph, a table (head, rows) or ("svg", f)."""
-    spec = plan.spec
+    spec, plan = design.spec, design.plan
     rep = cycle_report(plan)
-    man = json.loads((design / "manifest.json").read_text(encoding="utf-8"))
     mhz = spec.hardware.clock_mhz
     n = spec.numeric
     sec: list[tuple[str, list[Any]]] = []
@@ -284,8 +282,8 @@ def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
         ["K", ", ".join(f"{p.name} = {p.k}" for p in plan.passes)],
         ["config sha256", spec.config_hash()],
     ]
-    sec.append(("Config", [_table(["key", "value"], cfg)]))
-    auto = choice_record(spec)
+    sec.append(("Config", [(["key", "value"], cfg)]))
+    auto = choice_record(spec, design.choice)
     if auto:
         where = f"device {auto['device']}" if auto["device"] else "a DSP budget"
         sec.append(("Parallelism chosen for the device", [
@@ -305,10 +303,10 @@ def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
     rows = [[p.name, ddpg_pass(p), p.length, p.k, p.groups, p.latency, p.multipliers,
              ", ".join(f"{g} {v}" for g, v in p.multiplier_groups().items()),
              ", ".join(p.deps) or "-"] for p in plan.passes]
-    sec.append(("Passes", [_table(["pass", "DDPG pass", "L", "K", "cycles/sample", "latency",
+    sec.append(("Passes", [(["pass", "DDPG pass", "L", "K", "cycles/sample", "latency",
                                    "multipliers", "by PE", "after"], rows)]))
     lay = rep.layout
-    sec.append(("Cycle model", [_table(["quantity", "cycles", "time"], [
+    sec.append(("Cycle model", [(["quantity", "cycles", "time"], [
         ["compute (parameters and minibatch loaded -> all results stored)", rep.compute,
          f"{rep.compute / mhz:.2f} us"],
         ["multiplier-bound ideal (multiplications / multipliers)", f"{rep.ideal:.1f}",
@@ -336,7 +334,7 @@ def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
         "DSP blocks predicted from the plan's multiplier count (every multiplier one "
         f"{plan.width}x{plan.width} fx_mul) and the cost of one multiply. Yosys has no "
         "Stratix-V flow, so the Stratix-V figure is this estimate only.",
-        _table(["family", "DSP estimate", "multipliers x cost", "device capacity", "cost source"],
+        (["family", "DSP estimate", "multipliers x cost", "device capacity", "cost source"],
                erows)]
     ys = res.get("yosys") or {}
     if ys:
@@ -350,12 +348,11 @@ def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
                    "synthesises each module the top instantiates on its own and adds up "
                    "the counts (synth/TARGET/units/ has each module's), with no "
                    "optimisation across those boundaries.",
-                   _table(["target", "DSP", "LUT", "FF", "BRAM", "LUTRAM/SRL", "flow"], yrows)]
+                   (["target", "DSP", "LUT", "FF", "BRAM", "LUTRAM/SRL", "flow"], yrows)]
     else:
         blocks.append("No synthesis results yet: run `python -m generator synth DESIGN_DIR "
                       "--target xc7 --target cyclonev` on this folder (or `make synth`).")
     sec.append(("Resources", blocks))
-    tl = load_timeline(design, spec.config_hash())
     if tl:
         compute = int(tl["compute"])
         u = utilisation(plan, tl["issues"], compute)
@@ -371,7 +368,7 @@ def _sections(plan: Plan, design: Path) -> list[tuple[str, list[Any]]]:
             + ("They equal the cycle model's schedule cycle for cycle." if same else
                "They DIFFER from the cycle model's schedule."),
             ("svg", "timeline.svg"),
-            _table(["pass", "issue cycles", "of compute"], trows),
+            (["pass", "issue cycles", "of compute"], trows),
             f"Multiplier utilisation implied: {100 * u['useful']:.1f}% of the "
             f"{plan.multipliers} x {compute} multiplier-cycles do a needed product "
             f"({100 * u['occupied']:.1f}% are occupied, counting the padding lanes of "
@@ -436,20 +433,22 @@ def _html(title: str, sections, svgs: dict[str, str]) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_report(plan: Plan, design: str | Path) -> list[Path]:
-    """Write chain.svg, timeline.svg (when measured), report.md and report.html."""
-    d = Path(design)
-    spec = plan.spec
+def write_report(design: Design, folder: str | Path, manifest: dict[str, Any],
+                 timeline: dict[str, Any] | None = None) -> list[Path]:
+    """Write chain.svg, timeline.svg (when measured), report.md and report.html into
+    ``folder``, from the design, its manifest (with any synthesis results merged in) and the
+    measured timeline (:func:`load_timeline`), if any."""
+    d = Path(folder)
+    spec, plan, tl = design.spec, design.plan, timeline
     try:
         svgs = {"chain.svg": chain_svg(plan)}
-        tl = load_timeline(d, spec.config_hash())
         if tl:
             svgs["timeline.svg"] = timeline_svg(
                 plan, tl["issues"], int(tl["compute"]),
                 f"Which pass issues in which cycle of one job ({tl['simulator']}, "
                 f"{int(tl['compute'])} compute cycles)")
         title = f"Design report: {spec.name}"
-        sections = _sections(plan, d)
+        sections = _sections(design, manifest, tl)
         written = []
         for name, text in svgs.items():
             (d / name).write_text(text, encoding="utf-8")

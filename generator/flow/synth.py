@@ -8,8 +8,8 @@ flip-flop and block-RAM figures and stored in ``DESIGN/synth/<target>/resources.
 (with the design's config hash, so stale results are never shown for a changed design),
 merged into ``manifest.json`` under ``resources`` and shown in the report.
 
-Yosys has no Stratix-V flow: :func:`stratix_v_estimate` derives the DSP-block count from
-the plan's multiplier count and the documented cost of one W x W multiply.
+Yosys has no Stratix-V flow: the report's Stratix-V figure is the estimate from the plan's
+multiplier count and the cost of one multiply (:mod:`generator.hw.devices`).
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from generator.contract.errors import ConfigError
-
-TOP = "pechain_top"
+from generator.hw.design import TOP
+from generator.hw.manifest import read_manifest
 
 # target -> (Yosys synthesis command, what it models)
 TARGETS: dict[str, tuple[str, str]] = {
@@ -43,21 +43,6 @@ TARGETS: dict[str, tuple[str, str]] = {
 # A module synthesised out of context is not the chip's top: no I/O or clock buffers.
 OUT_OF_CONTEXT = {"xc7": " -noiopad -noclkbuf", "cyclonev": " -noiopad -noclkbuf",
                   "generic": ""}
-
-# Stratix V variable-precision DSP block: one block does one 27x27 or two 18x18 (or
-# three 9x9) multiplies; a 36x36 multiply takes two blocks. Intel, "Stratix V Device
-# Overview" (ID 683258), section 1.11 "Variable Precision DSP Block", Table 11.
-STRATIX_V_SOURCE = ("Intel, Stratix V Device Overview (ID 683258), 1.11 Variable Precision "
-                    "DSP Block, Table 11: 9x9 = 1/3 block, 18x18 = 1/2, 27x27 = 1, 36x36 = 2")
-
-
-def stratix_v_blocks_per_multiplier(width: int) -> float:
-    """Variable-precision DSP blocks for one width x width multiply (Table 11)."""
-    for bits, blocks in ((9, 1 / 3), (18, 0.5), (27, 1.0), (36, 2.0)):
-        if width <= bits:
-            return blocks
-    raise ValueError(f"no Stratix V mapping for a {width}-bit multiply")
-
 
 def yosys_executable() -> Path:
     """The WebAssembly Yosys from PyPI, installed with the project."""
@@ -141,34 +126,6 @@ def read_stat(path: Path) -> dict[str, int]:
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ConfigError(f"cannot read Yosys statistics {path}: {err}") from None
     return {str(k): int(v) for k, v in cells.items() if not str(k).startswith("$scopeinfo")}
-
-
-def _manifest(design: Path) -> dict[str, Any]:
-    path = design / "manifest.json"
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(
-            f"{design} is not a generated design (no manifest.json); run "
-            "'python -m generator generate CONFIG --out DIR' first") from None
-    except (OSError, ValueError) as err:
-        raise ConfigError(f"cannot read {path}: {err}") from None
-
-
-def plan_of_design(design: Path):
-    """The plan of a generated design, rebuilt from its manifest's spec."""
-    from generator.contract.spec import build_spec
-    from generator.hw.plan import build_plan
-
-    d = _manifest(design)["spec"]
-    raw = {
-        "name": d["name"],
-        "network": {k: d[k] for k in ("state_size", "action_size", "batch", "actor_hidden",
-                                      "critic_hidden")},
-        "numeric": d["numeric"],
-        "hardware": d["hardware"],
-    }
-    return build_plan(build_spec(raw, source=str(design / "manifest.json")))
 
 
 def _yosys(exe: Path, script: str, cwd: Path, timeout: float | None, what: str,
@@ -278,7 +235,7 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     modules separately (``jobs`` at a time) and adds them up."""
     if target not in TARGETS:
         raise ConfigError(f"unknown synthesis target {target!r}; allowed: {', '.join(TARGETS)}")
-    man = _manifest(design)
+    man = read_manifest(design)
     rtl = design / "rtl"
     names = [Path(f).name for f in man["files"]]
     missing = [n for n in names if not (rtl / n).is_file()]
@@ -332,7 +289,7 @@ def load_results(design: Path, config_hash: str) -> dict[str, dict[str, Any]]:
 
 def merge_into_manifest(design: Path) -> dict[str, Any]:
     """Put the matching stored synthesis results under ``resources.yosys`` of the manifest."""
-    man = _manifest(design)
+    man = read_manifest(design)
     found = load_results(design, man["config_hash"])
     resources = man.setdefault("resources", {})
     resources["yosys"] = {t: {k: v for k, v in r.items() if k != "config_hash"}

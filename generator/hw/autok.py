@@ -19,105 +19,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
 
 from generator.contract.errors import ConfigError
+from generator.contract.spec import DesignSpec
 
-if TYPE_CHECKING:
-    from generator.contract.spec import DesignSpec
-
-    from .plan import Plan
-
-# DSP blocks of one W x W multiply, per family.
-# stratix-v: Intel, Stratix V Device Overview (ID 683258), 1.11 Table 11 (9x9 = 1/3 block,
-#   18x18 = 1/2, 27x27 = 1, 36x36 = 2 variable-precision DSP blocks).
-# xc7, cyclonev: what Yosys's mapping (synth_xilinx / synth_intel_alm) instantiates for one
-#   fx_mul, measured for W = 16, 24, 32 in tests/test_synth.py (DSP48E1 is 25 x 18 signed;
-#   Yosys splits wider operands into 24- and 17-bit unsigned chunks on xc7; on Cyclone V a
-#   32 x 32 product is two 27x27 and two 18x18 = 3 blocks).
-
-
-def _xc7(w: int) -> float:
-    a = 1 if w <= 25 else 1 + math.ceil((w - 25) / 24)
-    b = 1 if w <= 18 else 1 + math.ceil((w - 18) / 17)
-    return float(a * b)
-
-
-def _cyclonev(w: int) -> float:
-    for bits, blocks in ((18, 0.5), (27, 1.0), (36, 3.0)):
-        if w <= bits:
-            return blocks
-    raise ValueError(w)
-
-
-def _stratix_v(w: int) -> float:
-    for bits, blocks in ((9, 1 / 3), (18, 0.5), (27, 1.0), (36, 2.0)):
-        if w <= bits:
-            return blocks
-    raise ValueError(w)
-
-
-@dataclass(frozen=True)
-class Family:
-    name: str
-    dsp_unit: str
-    cost: object  # W -> DSP blocks per multiplier
-    source: str
-
-    def per_multiplier(self, width: int) -> float:
-        return self.cost(width)  # type: ignore[operator]
-
-
-FAMILIES: dict[str, Family] = {
-    "stratix-v": Family(
-        "stratix-v", "variable-precision DSP blocks", _stratix_v,
-        "Intel, Stratix V Device Overview (ID 683258), 1.11 Variable Precision DSP Block, "
-        "Table 11: 9x9 = 1/3 block, 18x18 = 1/2, 27x27 = 1, 36x36 = 2"),
-    "xc7": Family("xc7", "DSP48E1 slices", _xc7,
-                  "Yosys synth_xilinx -family xc7 mapping of one fx_mul (measured)"),
-    "cyclonev": Family("cyclonev", "variable-precision DSP blocks", _cyclonev,
-                       "Yosys synth_intel_alm -family cyclonev mapping of one fx_mul "
-                       "(measured)"),
-}
-
-
-@dataclass(frozen=True)
-class Device:
-    name: str
-    family: str
-    dsp: int
-    source: str
-
-
-DEVICES: dict[str, Device] = {
-    "stratix-v-5sgsd8": Device(
-        "stratix-v-5sgsd8", "stratix-v", 1963,
-        "the paper's Table II (MAX4 board, 1,963 DSP blocks = 3,926 18x18 multipliers)"),
-    "xc7vx690t": Device("xc7vx690t", "xc7", 3600,
-                        "Xilinx 7 Series product table (DS180): 3,600 DSP48E1 slices"),
-    "cyclonev-5csxc6": Device("cyclonev-5csxc6", "cyclonev", 112,
-                              "Intel Cyclone V product table: 5CSXC6, 112 variable-precision "
-                              "DSP blocks"),
-}
-DEFAULT_FAMILY = "stratix-v"  # the unit of a bare dsp_budget: the paper's part
-
-
-def dsp_estimate(plan: Plan, family: str) -> float:
-    """DSP blocks of the plan's multipliers on ``family`` (fractions rounded up)."""
-    per = FAMILIES[family].per_multiplier(plan.width)
-    return math.ceil(plan.multipliers * per - 1e-9)
-
-
-def estimates(plan: Plan) -> dict[str, dict[str, object]]:
-    """The plan's DSP estimate on every family, with the cost of one multiply and its source."""
-    out: dict[str, dict[str, object]] = {}
-    for name, fam in FAMILIES.items():
-        out[name] = {
-            "dsp": dsp_estimate(plan, name), "dsp_unit": fam.dsp_unit,
-            "per_multiplier": fam.per_multiplier(plan.width),
-            "multipliers": plan.multipliers, "width": plan.width, "source": fam.source,
-        }
-    return out
+from .cycles import compute_cycles
+from .devices import DEFAULT_FAMILY, DEVICES, FAMILIES, check_device
+from .plan import Plan, build_plan
 
 
 @dataclass(frozen=True)
@@ -132,9 +40,13 @@ class Choice:
     balanced_groups: int
 
 
-def _fixed_plan(spec: DesignSpec, ks: dict[str, int]) -> Plan:
-    from .plan import build_plan
+def with_k(spec: DesignSpec, ks: dict[str, int]) -> DesignSpec:
+    """``spec`` with these per-pass K written out (the form every plan is built from)."""
+    return replace(spec, hardware=replace(spec.hardware, k=max(ks.values()),
+                                          k_pass=tuple(sorted(ks.items()))))
 
+
+def _fixed_plan(spec: DesignSpec, ks: dict[str, int]) -> Plan:
     hw = replace(spec.hardware, k=max(ks.values()), k_pass=tuple(sorted(ks.items())),
                  k_auto=False, dsp_budget=0, device="")
     return build_plan(replace(spec, hardware=hw))
@@ -142,10 +54,9 @@ def _fixed_plan(spec: DesignSpec, ks: dict[str, int]) -> Plan:
 
 def choose_k(spec: DesignSpec) -> Choice:
     """Per-pass K minimising compute cycles within the spec's DSP budget."""
-    from .cycles import compute_cycles
-    from .plan import build_plan
-
     hw = spec.hardware
+    if hw.device:
+        check_device(hw.device)
     dev = DEVICES.get(hw.device) if hw.device else None
     family = dev.family if dev else DEFAULT_FAMILY
     budget = hw.dsp_budget or (dev.dsp if dev else 0)
@@ -186,10 +97,7 @@ def choose_k(spec: DesignSpec) -> Choice:
     ks = {n: math.ceil(L / best_g) for n, L in lengths.items()}
 
     def cycles(kk: dict[str, int]) -> int:
-        plan = base
-        for p in plan.passes:
-            p.k = kk[p.name]
-        return compute_cycles(plan)
+        return compute_cycles(_fixed_plan(spec, kk))
 
     current = cycles(ks)
     # 2. greedy steps of single passes to their next useful K
@@ -212,19 +120,16 @@ def choose_k(spec: DesignSpec) -> Choice:
         if best is None:
             break
         _, ks, current = best
-    cycles(ks)
     held = budget / per  # multipliers the budget could hold
     return Choice(k=ks, budget=budget, family=family, device=dev.name if dev else "",
                   dsp=cost(ks), compute=current, ideal=base.multiplications_per_job / held,
                   balanced_groups=best_g)
 
 
-def describe_choice(spec: DesignSpec) -> list[str]:
+def describe_choice(spec: DesignSpec, c: Choice | None) -> list[str]:
     """Lines for ``generate``'s output when K was chosen automatically."""
-    hw = spec.hardware
-    if not hw.k_auto:
+    if c is None:
         return []
-    c = choose_k(spec)
     fam = FAMILIES[c.family]
     where = f"device {c.device}" if c.device else "budget"
     plan = _fixed_plan(spec, c.k)
@@ -240,11 +145,10 @@ def describe_choice(spec: DesignSpec) -> list[str]:
     ]
 
 
-def choice_record(spec: DesignSpec) -> dict[str, object] | None:
+def choice_record(spec: DesignSpec, c: Choice | None) -> dict[str, object] | None:
     """The manifest's ``auto_k`` entry (None unless k = "auto")."""
-    if not spec.hardware.k_auto:
+    if c is None:
         return None
-    c = choose_k(spec)
     return {"k": c.k, "budget": c.budget, "family": c.family, "device": c.device,
             "dsp_unit": FAMILIES[c.family].dsp_unit, "dsp": c.dsp,
             "per_multiplier": FAMILIES[c.family].per_multiplier(spec.numeric.width),

@@ -8,24 +8,10 @@ counts exactly rather than approximately.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .plan import Plan
-
-STATUS_WORDS = 2  # the result stream opens with [status code, compute cycles]
-
-
-@dataclass(frozen=True)
-class StreamLayout:
-    """Beats of each section of a job at the configured stream width."""
-
-    words_per_beat: int
-    header_beats: int
-    param_beats: int
-    batch_beats: int
-    status_beats: int
-    result_beats: int
+from .stream import StreamLayout, stream_layout
 
 
 @dataclass(frozen=True)
@@ -39,18 +25,6 @@ class CycleReport:
     @property
     def ratio(self) -> float:
         return self.compute / self.ideal
-
-
-def stream_layout(plan: Plan) -> StreamLayout:
-    p = plan.spec.hardware.stream_words
-    return StreamLayout(
-        words_per_beat=p,
-        header_beats=1,
-        param_beats=math.ceil(plan.param_words / p),
-        batch_beats=math.ceil(plan.batch_words / p),
-        status_beats=math.ceil(STATUS_WORDS / p),
-        result_beats=math.ceil(plan.result_words / p),
-    )
 
 
 def pass_schedule(plan: Plan) -> dict[str, list[int]]:

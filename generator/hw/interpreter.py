@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from generator.contract import numerics as nx
-from generator.contract.golden import Job
+from generator.contract.layout import Job
 
 from .plan import Collective, Dot, Operand, Pass, Plan, PostOp, WeightTap
 
@@ -110,7 +110,7 @@ class _State:
 
 def run_plan(plan: Plan, job: Job) -> dict[str, np.ndarray]:
     """The outputs the chain computes for ``job``, keyed like :func:`golden.output_shapes`."""
-    from generator.contract.golden import output_shapes
+    from generator.contract.layout import output_shapes
 
     st = _State(plan, job)
     for p in plan.passes:

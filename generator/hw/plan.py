@@ -25,12 +25,9 @@ import math
 from dataclasses import dataclass, field
 
 from generator.contract.errors import ConfigError
-from generator.contract.golden import param_shapes
+from generator.contract.layout import param_shapes
 from generator.contract.numerics import quantize_scalar
 from generator.contract.spec import DesignSpec
-
-NETS = ("actor", "critic")
-
 
 # --- operands ------------------------------------------------------------------------------
 
@@ -456,7 +453,14 @@ def _deps(b: _Builder) -> None:
 
 
 def build_plan(spec: DesignSpec) -> Plan:
-    """The PE chain of ``spec``: both DDPG passes of the kernel semantics."""
+    """The PE chain of ``spec``: both DDPG passes of the kernel semantics.
+
+    A spec with ``k = "auto"`` must be elaborated first (:func:`generator.hw.design.elaborate`
+    writes the chosen K into it).
+    """
+    if spec.hardware.k_auto and not spec.hardware.k_pass:
+        raise ValueError(f"design {spec.name!r} asks for k = \"auto\": elaborate it first "
+                         "(generator.hw.design.elaborate)")
     if spec.batch < 2:
         raise ConfigError(
             f"'network.batch' = {spec.batch}: the hardware needs batch >= 2, so that the "

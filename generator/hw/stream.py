@@ -9,25 +9,84 @@ beats), then the gradient stores and ``q`` in output-key order.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from generator.contract.golden import Job, output_shapes
+from generator.contract.layout import Job, output_shapes
 
-from .cycles import STATUS_WORDS, stream_layout
 from .plan import Plan
 
 REUSE_PARAMS = 1  # header bit 0
-STATUS_OK, STATUS_SHORT, STATUS_LONG, STATUS_NO_PARAMS, STATUS_BAD_HEADER = range(5)
-STATUS_NAMES = {
-    STATUS_OK: "ok",
-    STATUS_SHORT: "stream ended before the job was complete",
-    STATUS_LONG: "stream longer than the job",
-    STATUS_NO_PARAMS: "reuse requested but no parameters loaded",
-    STATUS_BAD_HEADER: "header has reserved bits set",
+STATUS_WORDS = 2  # the result stream opens with [status code, compute cycles]
+
+
+class Status(enum.IntEnum):
+    """The status code that opens every output frame: the RTL's localparams, the manifest's
+    ``status_codes`` and the host's decoding all come from this table."""
+
+    OK = 0
+    SHORT = 1
+    LONG = 2
+    NO_PARAMS = 3
+    BAD_HEADER = 4
+
+    @property
+    def text(self) -> str:
+        return _STATUS_TEXT[self]
+
+
+_STATUS_TEXT = {
+    Status.OK: "ok",
+    Status.SHORT: "stream ended (tlast) before the job was complete",
+    Status.LONG: "no tlast on the job's last beat: the rest up to tlast is discarded",
+    Status.NO_PARAMS: "reuse requested but no parameters loaded",
+    Status.BAD_HEADER: "header has reserved bits set",
 }
+STATUS_OK, STATUS_SHORT, STATUS_LONG, STATUS_NO_PARAMS, STATUS_BAD_HEADER = Status
+STATUS_NAMES = {s.value: s.text for s in Status}
+
+
+def status_text(code: int) -> str:
+    """What a status code means, also for codes no design sends."""
+    return STATUS_NAMES.get(code, "unknown")
+
+
+@dataclass(frozen=True)
+class StreamLayout:
+    """Beats of each section of a job at the configured stream width."""
+
+    words_per_beat: int
+    header_beats: int
+    param_beats: int
+    batch_beats: int
+    status_beats: int
+    result_beats: int
+
+
+def stream_layout(plan: Plan) -> StreamLayout:
+    p = plan.spec.hardware.stream_words
+    return StreamLayout(
+        words_per_beat=p,
+        header_beats=1,
+        param_beats=math.ceil(plan.param_words / p),
+        batch_beats=math.ceil(plan.batch_words / p),
+        status_beats=math.ceil(STATUS_WORDS / p),
+        result_beats=math.ceil(plan.result_words / p),
+    )
+
+
+def max_job_words(plan: Plan) -> int:
+    """Input words of the longest job (parameters streamed), padding included."""
+    return 1 + plan.param_words + plan.batch_words + plan.spec.hardware.stream_words * 3
+
+
+def cycle_budget(plan: Plan, input_words: int) -> int:
+    """Simulated cycles after which a simulation that has not seen its output frames gives
+    up: every input and result word four times over at one a cycle, plus the compute."""
+    return 4 * (input_words + plan.result_words) + 50_000
 
 
 def _pad(words: list[int], per_beat: int) -> list[int]:

@@ -1,0 +1,34 @@
+"""A design: a spec elaborated into the plan the hardware is built from.
+
+:func:`elaborate` is the one step from a spec to hardware: it resolves ``k = "auto"``
+(one search) and builds the plan (once). Everything downstream -- emitters, cycle model,
+manifest, report, cosimulation -- takes the :class:`Design` instead of redoing either.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from generator.contract.spec import DesignSpec
+
+from .autok import Choice, choose_k, with_k
+from .plan import Plan, build_plan
+
+TOP = "pechain_top"  # the top module of every generated design
+
+
+@dataclass(frozen=True)
+class Design:
+    spec: DesignSpec  # every pass's K explicit (k = "auto" resolved into k_pass)
+    plan: Plan
+    choice: Choice | None = None  # the auto-K search, when the config asked for one
+    top: str = TOP
+
+
+def elaborate(spec: DesignSpec) -> Design:
+    """The design of ``spec``: K chosen when the config says ``k = "auto"``, the plan built."""
+    choice = None
+    if spec.hardware.k_auto:
+        choice = choose_k(spec)
+        spec = with_k(spec, choice.k)
+    return Design(spec, build_plan(spec), choice)
