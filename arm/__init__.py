@@ -5,7 +5,8 @@ Importing this package registers the Gymnasium ids ``Arm-Relocate-v0`` (``task=`
 
 For other components:
 
-* :data:`OBS_SIZE` -- length of the observation vector; :data:`ACTION_SIZE` -- 5.
+* :data:`OBS_SIZE` -- length of the observation vector; :data:`ACTION_SIZE` -- 5;
+  :data:`MAGNET_ACTION` -- index of the magnet command in the action (on when > 0).
 * :func:`make_env` -- build the environment for a task without Gymnasium's wrappers.
 """
 
@@ -19,7 +20,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from typing import Any  # noqa: E402
 
-from arm.env import ACTION_SIZE, ArmRelocateEnv  # noqa: E402
+from arm.env import ACTION_SIZE, MAGNET_ACTION, ArmRelocateEnv  # noqa: E402
 from arm.observation import OBS_SIZE  # noqa: E402
 from arm.registration import GENERIC_ID, register_envs, task_id  # noqa: E402
 from arm.reward import RewardWeights  # noqa: E402
@@ -28,6 +29,7 @@ from arm.tasks import TASK_NAMES, TASKS, Task, get_task  # noqa: E402
 __all__ = [
     "ACTION_SIZE",
     "GENERIC_ID",
+    "MAGNET_ACTION",
     "OBS_SIZE",
     "TASKS",
     "TASK_NAMES",

@@ -19,7 +19,10 @@ from arm.model import ModelIndex, load_model
 from arm.reward import RewardInputs, RewardTerms, RewardWeights, compute_reward
 from arm.tasks import Task, get_task
 
-ACTION_SIZE = 5
+#: The action: servo-rate commands for yaw, shoulder, elbow and wrist (indices 0..3), then the
+#: magnet command at this index (on when > 0).
+MAGNET_ACTION = 4
+ACTION_SIZE = MAGNET_ACTION + 1
 
 #: Initial joint angles (rad): upper arm vertical, forearm horizontal, magnet pointing down, which
 #: puts the magnet face 146 mm above the table at x = 120 mm.
@@ -148,8 +151,8 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = validate_action(action)
         d, ix = self.data, self.index
-        d.ctrl[ix.ctrl_arm] = a[:4] * ix.max_rate
-        d.ctrl[ix.ctrl_magnet] = 1.0 if a[4] > 0.0 else 0.0
+        d.ctrl[ix.ctrl_arm] = a[:MAGNET_ACTION] * ix.max_rate
+        d.ctrl[ix.ctrl_magnet] = 1.0 if a[MAGNET_ACTION] > 0.0 else 0.0
         mujoco.mj_step(self.model, d, nstep=self.substeps)
         self._steps += 1
         obs, terms = self._measure()

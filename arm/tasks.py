@@ -34,7 +34,7 @@ def _mm(x: float, y: float) -> tuple[float, float]:
     return (x / 1000.0, y / 1000.0)
 
 
-#: Paper section V / issue 4: initial -> target position in mm, base frame.
+#: The paper's section V: initial -> target position in mm, base frame.
 TASKS: dict[str, Task] = {
     "A": Task("A", _mm(200, 0), _mm(200, 100)),
     "B": Task("B", _mm(200, 0), _mm(100, 100)),

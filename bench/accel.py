@@ -25,9 +25,9 @@ from generator.contract.golden import golden
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import DesignSpec
 from generator.emit.verilog import write_design
-from generator.hw.autok import DEVICES, FAMILIES
 from generator.hw.cycles import cycle_report
 from generator.hw.design import elaborate
+from generator.hw.devices import DEVICES, FAMILIES
 from generator.hw.plan import Plan
 
 # The host link of the paper's platform (Maxeler MAX4: a Stratix-V on PCIe Gen2 x8).

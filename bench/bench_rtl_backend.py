@@ -14,77 +14,27 @@ and reports the median over repeats. It also times the harness alone on the same
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import statistics
 import time
 
 import numpy as np
 
+from bench.common import cpu_seconds
+from bench.workload import arm_buffer, time_updates, with_width
 from cosim.harness import open_harness
-from ddpg.agent import DDPG, AgentConfig
 from ddpg.backends import FixedBackend, RtlBackend
 from ddpg.replay import ReplayBuffer
-from ddpg.train import make_env
 from generator.contract.golden import golden
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import DesignSpec, load_spec
 from generator.hw.cycles import cycle_report
-from generator.hw.plan import build_plan
+from generator.hw.design import elaborate
 from generator.hw.stream import encode_job
-
-TICKS = os.sysconf("SC_CLK_TCK")
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a running process."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
-
-
-def with_width(spec: DesignSpec, bits: int) -> DesignSpec:
-    if bits == spec.hardware.stream_bits:
-        return spec
-    return dataclasses.replace(spec, name=f"{spec.name}_{bits}",
-                               hardware=dataclasses.replace(spec.hardware, stream_bits=bits))
-
-
-def arm_buffer(spec: DesignSpec, steps: int, seed: int = 0) -> ReplayBuffer:
-    """Transitions of uniformly random actions on task A."""
-    env = make_env("A")
-    rng = np.random.default_rng(seed)
-    buf = ReplayBuffer(steps, spec.state_size, spec.action_size)
-    obs, _ = env.reset(seed=seed)
-    for _ in range(steps):
-        action = rng.uniform(-1.0, 1.0, spec.action_size)
-        obs2, reward, terminated, truncated, _ = env.step(action)
-        buf.add(obs, action, reward, obs2, terminated)
-        obs = obs2
-        if terminated or truncated:
-            obs, _ = env.reset(seed=int(rng.integers(1 << 31)))
-    return buf
-
-
-def time_updates(spec: DesignSpec, backend, buf: ReplayBuffer, updates: int, repeats: int
-                 ) -> list[float]:
-    """Updates per second: ``repeats`` samples of ``updates`` back-to-back updates."""
-    agent = DDPG(spec, backend, AgentConfig(), np.random.default_rng(1))
-    rng = np.random.default_rng(2)
-    for _ in range(3):  # warm-up
-        agent.update(buf.sample(spec.batch, rng))
-    rates = []
-    for _ in range(repeats):
-        batches = [buf.sample(spec.batch, rng) for _ in range(updates)]
-        start = time.perf_counter()
-        for b in batches:
-            agent.update(b)
-        rates.append(updates / (time.perf_counter() - start))
-    return rates
 
 
 def bench_width(spec: DesignSpec, buf: ReplayBuffer, args: argparse.Namespace) -> None:
-    rep = cycle_report(build_plan(spec))
+    rep = cycle_report(elaborate(spec).plan)
     print(f"\n{spec.hardware.stream_bits}-bit stream ({spec.hardware.stream_words} words/beat), "
           f"K={spec.hardware.k}: {rep.job} cycles/job (model), compute {rep.compute}")
     start = time.perf_counter()

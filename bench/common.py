@@ -49,6 +49,13 @@ def time_per_call(fn: Callable[[], Any], repeats: int, inner: int) -> list[float
     return out
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process (from ``/proc``)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def loadavg() -> float:
     try:
         return round(os.getloadavg()[0], 2)

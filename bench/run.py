@@ -1,4 +1,4 @@
-"""``python -m bench`` / ``make bench``: every benchmark of issue 7 in one process.
+"""``python -m bench`` / ``make bench``: every benchmark of the project in one process.
 
 Writes ``OUT/latest.json`` (all rows, with conditions and spread) and ``OUT/latest.md``
 (tables and plots ``OUT/*.png``); see ``docs/benchmarks.md`` for what is measured, what is
@@ -24,10 +24,11 @@ from typing import Any
 import numpy as np
 
 from generator.contract.spec import load_spec
-from generator.hw.plan import build_plan
+from generator.hw.design import elaborate
 
 from . import accel, common, scaling, software, torch_ddpg, training
 from .common import loadavg, row, skipped, stats
+from .workload import with_width
 
 SECTIONS = ("pytorch", "software", "accelerator", "cosim", "ratios", "scaling", "training")
 
@@ -207,7 +208,7 @@ def run_pytorch(st: Settings, res: dict[str, Any]) -> None:
          "(float64, real tanh), Adam, soft updates"),
         ("host_update", "host update around a job", "DDPG.update minus the gradient job: "
          "golden TD targets, quantise, dequantise, 2 Adam steps, soft updates"),
-        ("encode_job", "encode_job (stream words)", "generator.jobstream.encode_job, python "
+        ("encode_job", "encode_job (stream words)", "generator.hw.stream.encode_job, python "
          "lists; not counted in the host update"),
     ):
         rows.append(row("software", name, None, "us", "measured", {**cond, "what": how},
@@ -223,10 +224,7 @@ def run_software(st: Settings, res: dict[str, Any]) -> None:
         rows.append(skipped("software", "update (rtl backend)", "updates/s",
                             "skipped in --quick (a Verilator harness build)", _sizes(spec)))
     for bits in st.rtl_widths if st.rtl_updates > 0 else ():
-        wspec = load_spec(st.config)
-        if bits != wspec.hardware.stream_bits:  # named as bench_rtl_backend.py names it
-            wspec = dataclasses.replace(wspec, name=f"{wspec.name}_{bits}", hardware=dataclasses
-                                        .replace(wspec.hardware, stream_bits=bits))
+        wspec = with_width(load_spec(st.config), bits)
         try:
             rt = software.rtl_backend_times(wspec, st.rtl_updates, st.rtl_repeats)
         except Exception as err:  # another engineer's work in progress: report, go on
@@ -300,7 +298,7 @@ def run_accelerator(st: Settings, res: dict[str, Any]) -> None:
             and m["config"].split("_s")[0] == load_spec(st.config).name]
     for m in proj:
         spec = _spec_with_stream(st.config, m["stream_bits"])
-        plan = build_plan(spec)
+        plan = elaborate(spec).plan
         f = spec.hardware.clock_mhz * 1e6
         cond = {**_sizes(spec), "clock_mhz": spec.hardware.clock_mhz,
                 "stream_bits": m["stream_bits"], "k": spec.hardware.k,
@@ -336,7 +334,7 @@ def run_accelerator(st: Settings, res: dict[str, Any]) -> None:
     if proj:
         m = proj[0]
         spec = load_spec(st.config)
-        plan = build_plan(spec)
+        plan = elaborate(spec).plan
         f = spec.hardware.clock_mhz * 1e6
         ideal = plan.multiplications_per_job / plan.multipliers
         sv = plan.multiplications_per_job / accel.STRATIX_V_32X32

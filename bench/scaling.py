@@ -15,7 +15,7 @@ from generator.contract.golden import golden
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import DesignSpec
 from generator.hw.cycles import cycle_report
-from generator.hw.plan import build_plan
+from generator.hw.design import elaborate
 
 from .common import stats, time_per_call
 
@@ -24,7 +24,7 @@ KS = (1, 2, 3, 4, 6, 9, 12, 18, 27, 36, 54, 108)
 
 
 def _point(spec: DesignSpec) -> dict[str, Any]:
-    plan = build_plan(spec)
+    plan = elaborate(spec).plan
     rep = cycle_report(plan)
     return {"compute_cycles": rep.compute, "multipliers": plan.multipliers,
             "multiplications_per_job": plan.multiplications_per_job,

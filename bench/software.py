@@ -26,11 +26,15 @@ import numpy as np
 from ddpg.agent import DDPG, AgentConfig
 from ddpg.backends import BACKENDS, FixedBackend, make_backend
 from ddpg.replay import Batch
-from generator.contract.golden import Job, golden, reference
+from generator.contract.golden import golden, reference
+from generator.contract.layout import Job
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import DesignSpec
-from generator.hw.plan import build_plan
+from generator.hw.design import elaborate
 from generator.hw.stream import encode_job
+
+from .common import cpu_seconds
+from .workload import arm_buffer, time_updates
 
 
 def random_batch(spec: DesignSpec, rng: np.random.Generator) -> Batch:
@@ -44,7 +48,7 @@ def callables(spec: DesignSpec) -> dict[str, Any]:
     """Zero-argument functions for interleaved timing: the two kernels, the full update with
     the fixed and float backends, the host's share around a job, the stream encoder."""
     job = make_job(spec, seed=0)
-    plan = build_plan(spec)
+    plan = elaborate(spec).plan
     out: dict[str, Any] = {
         "golden": lambda: golden(spec, job),
         "float_reference": lambda: reference(spec, job, tanh="pwl"),
@@ -78,58 +82,34 @@ class _PrecomputedJob(FixedBackend):
 
 def rtl_backend_times(spec: DesignSpec, updates: int, repeats: int) -> dict[str, Any] | None:
     """Updates/s of the ``rtl`` backend on arm transitions, and its Verilator harness's
-    cycles/s, by ``bench/bench_rtl_backend.py``'s own functions when that file is there
-    (else a plain timing of ``make_backend("rtl")``); None when ``ddpg.backends`` has no
-    ``rtl`` backend."""
+    cycles/s, measured as ``bench/bench_rtl_backend.py`` measures them (:mod:`bench.workload`);
+    None when ``ddpg.backends`` has no ``rtl`` backend."""
     if "rtl" not in BACKENDS:
         return None
-    try:
-        from . import bench_rtl_backend as rb
-    except ImportError:
-        rb = None
     t = time.perf_counter()
-    if rb is None:
-        backend = make_backend("rtl", spec)
-        harness = getattr(backend, "harness", None)
-    else:
-        harness = rb.open_harness(spec)
-        backend = rb.RtlBackend(spec, harness)
+    backend = make_backend("rtl", spec)
+    harness = backend.harness
     open_s = time.perf_counter() - t
     out: dict[str, Any] = {"open_s": open_s, "updates": updates, "repeats": repeats,
-                           "via": "bench/bench_rtl_backend.py" if rb else "make_backend"}
+                           "via": "bench/workload.py"}
     try:
-        if rb is not None:
-            buf = rb.arm_buffer(spec, 2000)
-            out["updates_per_s"] = rb.time_updates(spec, backend, buf, updates, repeats)
-            job = make_job(spec, seed=0)
-            words = np.asarray(encode_job(harness.plan, job), dtype=np.uint32)
-            _, cycles = harness.run_job(job)
-            walls, cpus = [], []
-            for _ in range(repeats):
-                c0, t0 = rb.cpu_seconds(harness.proc.pid), time.perf_counter()
-                for _ in range(updates):
-                    harness.run(words)
-                walls.append(time.perf_counter() - t0)
-                cpus.append(rb.cpu_seconds(harness.proc.pid) - c0)
-            out["harness_cycles_per_s_wall"] = [updates * cycles / w for w in walls]
-            out["harness_cycles_per_s_cpu"] = [updates * cycles / max(c, 1e-9) for c in cpus]
-            out["job_cycles"] = cycles
-        else:
-            rng = np.random.default_rng(0)
-            agent = DDPG(spec, backend, AgentConfig(), rng)
-            batches = [random_batch(spec, rng) for _ in range(16)]
-            agent.update(batches[0])
-            rates = []
-            for _ in range(repeats):
-                t = time.perf_counter()
-                for i in range(updates):
-                    agent.update(batches[i % 16])
-                rates.append(updates / (time.perf_counter() - t))
-            out["updates_per_s"] = rates
+        buf = arm_buffer(spec, 2000)
+        out["updates_per_s"] = time_updates(spec, backend, buf, updates, repeats)
+        job = make_job(spec, seed=0)
+        words = np.asarray(encode_job(harness.plan, job), dtype=np.uint32)
+        _, cycles = harness.run_job(job)
+        walls, cpus = [], []
+        for _ in range(repeats):
+            c0, t0 = cpu_seconds(harness.proc.pid), time.perf_counter()
+            for _ in range(updates):
+                harness.run(words)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(cpu_seconds(harness.proc.pid) - c0)
+        out["harness_cycles_per_s_wall"] = [updates * cycles / w for w in walls]
+        out["harness_cycles_per_s_cpu"] = [updates * cycles / max(c, 1e-9) for c in cpus]
+        out["job_cycles"] = cycles
     finally:
-        close = getattr(harness, "close", None) or getattr(backend, "close", None)
-        if close is not None:
-            close()
+        harness.close()
     return out
 
 

@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from ddpg.evaluate import EVAL_STARTS, SOLVED_RATE, evaluate_policy, policy_for
+from ddpg.evaluate import EVAL_STARTS, SOLVED_RATE, evaluate_policy
+from ddpg.policy import policy_for
 from ddpg.train import TrainConfig, Trainer
 
 BACKENDS = ("fixed", "float", "torch")

@@ -7,20 +7,23 @@
   compiled streaming harness (:mod:`cosim.harness`): bit-identical to ``fixed``.
 
 Every backend returns float gradients for the host's Adam, so the training loop is
-the same for all three.
+the same for all three. :class:`Backend` is what the agent needs from one; :data:`BACKENDS`
+is the one table of them by name (``TrainConfig`` and the CLI take their names from it).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
-from generator.contract.golden import Job, actor_forward, critic_forward, golden
+from generator.contract.golden import actor_forward, critic_forward, golden
 from generator.contract.kernel import FloatArith, gradient_job
+from generator.contract.layout import Job, grad_key
 from generator.contract.spec import DesignSpec
 
 from .nets import Net, dequantize_net, float_actor, float_critic, quantize_net
@@ -33,6 +36,22 @@ class Gradients:
     critic: Net
     q: np.ndarray  # the critic's Q(s, a) on the minibatch, float
     y: np.ndarray  # the TD targets used, float
+
+
+class Backend(Protocol):
+    """A gradient backend: the policy as it computes it, and one update's gradients."""
+
+    name: str
+    spec: DesignSpec
+
+    def act(self, actor: Net, s: np.ndarray) -> np.ndarray:
+        """The deterministic policy ``mu(s)`` for a batch of observations."""
+        ...
+
+    def compute(self, actor: Net, critic: Net, actor_t: Net, critic_t: Net, batch: Batch,
+                gamma: float) -> Gradients:
+        """The gradients of one DDPG update (TD targets from the target networks)."""
+        ...
 
 
 class FloatBackend:
@@ -123,18 +142,24 @@ class RtlBackend(FixedBackend):
 
 
 def _grads(out: dict[str, np.ndarray], net: str, depth: int) -> Net:
-    return [(out[f"grad.{net}.w{i}"], out[f"grad.{net}.b{i}"]) for i in range(depth)]
+    return [(out[grad_key(net, "w", i)], out[grad_key(net, "b", i)]) for i in range(depth)]
 
 
-BACKENDS: dict[str, Callable[[DesignSpec], FloatBackend | FixedBackend]] = {
-    "float": FloatBackend,
-    "fixed": FixedBackend,
-    "rtl": RtlBackend,
+BACKENDS: dict[str, Callable[[DesignSpec], Backend]] = {
+    FloatBackend.name: FloatBackend,
+    FixedBackend.name: FixedBackend,
+    RtlBackend.name: RtlBackend,
 }
+BACKEND_NAMES: tuple[str, ...] = tuple(BACKENDS)
 
 
-def make_backend(name: str, spec: DesignSpec):
-    """The backend called ``name``; an unknown name is a :class:`ConfigError`."""
+def check_backend(name: str) -> None:
+    """A :class:`ConfigError` unless ``name`` is one of :data:`BACKENDS`."""
     if name not in BACKENDS:
         raise ConfigError(f"unknown backend {name!r}; choose one of: {', '.join(BACKENDS)}")
+
+
+def make_backend(name: str, spec: DesignSpec) -> Backend:
+    """The backend called ``name``; an unknown name is a :class:`ConfigError`."""
+    check_backend(name)
     return BACKENDS[name](spec)

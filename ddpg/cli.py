@@ -14,8 +14,10 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+from arm.tasks import TASK_NAMES
 from generator.contract.errors import ConfigError, run_cli
 
+from .backends import BACKEND_NAMES
 from .train import TrainConfig, Trainer
 
 
@@ -81,8 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("train", help="train DDPG on one arm task")
-    p.add_argument("--task", choices=["A", "B", "C", "D", "E", "F"])
-    p.add_argument("--backend", choices=["float", "fixed", "rtl"])
+    p.add_argument("--task", choices=TASK_NAMES)
+    p.add_argument("--backend", choices=BACKEND_NAMES)
     p.add_argument("--episodes", type=int)
     p.add_argument("--seed", type=int)
     p.add_argument("--design", help="design config (default configs/paper.toml)")

@@ -16,9 +16,8 @@ import numpy as np
 
 from generator.contract.errors import ConfigError
 
-from .backends import FixedBackend, FloatBackend
-from .export import load_checkpoint
-from .nets import Net
+from .checkpoint import load_checkpoint, run_checkpoints
+from .policy import policy_for
 from .train import make_env, read_metrics
 
 EVAL_STARTS = 20
@@ -51,18 +50,13 @@ def evaluate_policy(task: str, act, starts: int = EVAL_STARTS) -> tuple[float, f
     return wins / starts, float(np.mean(returns))
 
 
-def policy_for(backend: str, spec, actor: Net):
-    impl = FloatBackend(spec) if backend == "float" else FixedBackend(spec)
-    return lambda obs: impl.act(actor, np.asarray(obs, dtype=np.float64)[None, :])[0]
-
-
 def evaluate_run(run_dir: str | Path, starts: int = EVAL_STARTS) -> dict:
     run = Path(run_dir)
     meta_path = run / "train.json"
     if not meta_path.is_file():
         raise ConfigError(f"{run} is not a training run directory (no train.json)")
     cfg = json.loads(meta_path.read_text())["config"]
-    checkpoints = sorted((run / "checkpoints").glob("ep*.npz"))
+    checkpoints = run_checkpoints(run)
     if not checkpoints:
         raise ConfigError(f"{run} has no checkpoints yet")
     metrics = read_metrics(run)

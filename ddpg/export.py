@@ -8,40 +8,15 @@ the C itself is rendered by :mod:`generator.emit.firmware`.
 
 from __future__ import annotations
 
-import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from generator.contract.errors import ConfigError
-from generator.contract.spec import DesignSpec, build_spec
 from generator.emit import firmware
 
-from .nets import Net, quantize_net
-from .state import load_state
+from .checkpoint import Checkpoint, load_checkpoint
+from .nets import quantize_net
 
-
-@dataclass
-class Checkpoint:
-    spec: DesignSpec
-    actor: Net
-    episode: int
-    task: str
-    path: Path
-
-
-def load_checkpoint(path: str | Path) -> Checkpoint:
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"checkpoint not found: {p}")
-    try:
-        st = load_state(p)
-        spec = build_spec(tomllib.loads(st["design_toml"]), source=f"{p} (design)")
-        actor = [(np.asarray(w, float), np.asarray(b, float)) for w, b in st["actor"]]
-    except (OSError, ValueError, KeyError) as err:
-        raise ConfigError(f"{p} is not a pechain actor checkpoint: {err}") from None
-    return Checkpoint(spec, actor, int(st["episode"]), str(st["task"]), p)
+__all__ = ["Checkpoint", "export", "load_checkpoint", "render_policy"]
 
 
 def render_policy(ckpt: Checkpoint) -> dict[str, str]:

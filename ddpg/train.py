@@ -29,16 +29,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import arm
+from arm.env import MAGNET_ACTION
+from arm.tasks import TASK_NAMES
 from generator.contract.errors import ConfigError
-from generator.contract.spec import DesignSpec, build_spec
+from generator.contract.spec import DesignSpec, build_spec, load_spec
 
 from .agent import DDPG, AgentConfig
-from .backends import make_backend
+from .backends import check_backend, make_backend
+from .checkpoint import CHECKPOINT_DIR, save_checkpoint
 from .replay import ReplayBuffer
 from .state import load_state, save_state
-
-TASKS = ("A", "B", "C", "D", "E", "F")
-MAGNET = 4  # action index of the electromagnet command (on when > 0)
 
 
 @dataclass(frozen=True)
@@ -73,13 +74,11 @@ class TrainConfig:
         return AgentConfig(**{k: v for k, v in asdict(self).items() if k in names})
 
     def validate(self) -> None:
-        if self.task not in TASKS:
-            raise ConfigError(f"unknown task {self.task!r}; choose one of: {', '.join(TASKS)}")
-        make_backend_names = ("float", "fixed", "rtl")
-        if self.backend not in make_backend_names:
+        if self.task not in TASK_NAMES:
             raise ConfigError(
-                f"unknown backend {self.backend!r}; choose one of: {', '.join(make_backend_names)}"
+                f"unknown task {self.task!r}; choose one of: {', '.join(TASK_NAMES)}"
             )
+        check_backend(self.backend)
         for name in ("episodes", "buffer_size", "checkpoint_every"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"'{name}' must be a positive integer, got {getattr(self, name)}")
@@ -94,21 +93,17 @@ def episode_seed(seed: int, episode: int) -> int:
 
 def make_env(task: str, **kwargs: Any) -> gym.Env:
     """The arm environment without Gymnasium's checking wrappers (the loop is well-behaved)."""
-    import arm
-
     return arm.make_env(task, **kwargs)
 
 
 def _read_design(path: str) -> tuple[str, DesignSpec]:
+    """The design config's text (recorded in the run) and its spec (:func:`load_spec`)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
-    except OSError as err:
+    except (OSError, UnicodeDecodeError) as err:
         raise ConfigError(f"cannot read design config {p}: {err}") from None
-    try:
-        return text, build_spec(tomllib.loads(text), source=str(p))
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: malformed TOML: {err}") from None
+    return text, load_spec(p)
 
 
 class Trainer:
@@ -163,7 +158,7 @@ class Trainer:
             else:
                 self._truncate_metrics(0)
         else:
-            (self.run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+            (self.run_dir / CHECKPOINT_DIR).mkdir(parents=True, exist_ok=True)
         meta_path.write_text(json.dumps(self._meta(), indent=2) + "\n")
 
     def _rng_state(self, rng: np.random.Generator) -> str:
@@ -198,11 +193,8 @@ class Trainer:
         path.write_text("".join(line + "\n" for line in keep))
 
     def save_checkpoint(self) -> Path:
-        path = self.run_dir / "checkpoints" / f"ep{self.episode:05d}.npz"
-        save_state(path, {"actor": self.agent.actor, "episode": self.episode,
-                          "design_toml": self.design_text, "task": self.cfg.task,
-                          "backend": self.cfg.backend})
-        return path
+        return save_checkpoint(self.run_dir, self.episode, self.agent.actor, self.design_text,
+                               self.cfg.task, self.cfg.backend)
 
     # --- the loop ------------------------------------------------------------------------
 
@@ -214,15 +206,15 @@ class Trainer:
     def executed(self, action: np.ndarray) -> np.ndarray:
         """The action as the arm executes it, which is what the replay buffer stores.
 
-        The magnet is on/off (``action[4] > 0``), so every a4 of one sign has the same effect;
-        with ``binary_magnet`` the buffer records it as exactly -1 or +1.  The critic then
-        learns Q only at the two commands the arm really has and interpolates between them,
-        which gives the actor a gradient towards the better magnet state from anywhere in
-        (-1, 1) instead of only next to the threshold."""
+        The magnet is on/off (``action[MAGNET_ACTION] > 0``), so every magnet command of one
+        sign has the same effect; with ``binary_magnet`` the buffer records it as exactly -1 or
+        +1.  The critic then learns Q only at the two commands the arm really has and
+        interpolates between them, which gives the actor a gradient towards the better magnet
+        state from anywhere in (-1, 1) instead of only next to the threshold."""
         if not self.cfg.binary_magnet:
             return action
         out = np.array(action, dtype=np.float64)
-        out[MAGNET] = 1.0 if out[MAGNET] > 0.0 else -1.0
+        out[MAGNET_ACTION] = 1.0 if out[MAGNET_ACTION] > 0.0 else -1.0
         return out
 
     def guide_probability(self) -> float:

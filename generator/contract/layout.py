@@ -27,6 +27,11 @@ def param_key(net: str, kind: str, layer: int) -> str:
     return f"{net}.{kind}{layer}"
 
 
+def grad_key(net: str, kind: str, layer: int) -> str:
+    """The key of a parameter's gradient: ``grad.net.w<layer>`` or ``grad.net.b<layer>``."""
+    return GRAD + param_key(net, kind, layer)
+
+
 @dataclass(frozen=True)
 class ParamKey:
     net: str  # "actor" or "critic"

@@ -19,7 +19,7 @@ import jinja2
 from generator import __version__
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
-from generator.contract.layout import param_shapes, parse_key
+from generator.contract.layout import GRAD, param_shapes, parse_key
 from generator.hw.cycles import cycle_report
 from generator.hw.design import Design
 from generator.hw.manifest import MANIFEST, manifest
@@ -166,7 +166,7 @@ class _PassView:
 
     def _grad(self, key: str, lanes: int, term_width: int) -> str:
         store = next(s for s in self.plan.stores if s.key == key)
-        prefix = _port(key.removeprefix("grad."), "g_")
+        prefix = _port(key.removeprefix(GRAD), "g_")
         span = store.cols if store.by_col else store.rows
         self.grads.append({"prefix": prefix, "lanes": lanes, "term_width": term_width,
                            "group_width": _clog2(math.ceil(span / store.k))})
@@ -194,16 +194,16 @@ class _PassView:
             }
         self.outer_sk = []
         for o in p.outer_sk:
-            x = self._operand(o.x, 2, _port(o.grad.removeprefix("grad."), "x_"))
+            x = self._operand(o.x, 2, _port(o.grad.removeprefix(GRAD), "x_"))
             prefix = self._grad(o.grad, k * _op_len(o.x), self.pw)
             self.outer_sk.append({"prefix": prefix, "x": x, "cols": _op_len(o.x),
                                   "comment": f"{o.grad}[l, :] += stream_l x "
                                              f"{self.operands[-1]['what']}"})
         self.outer_ks = []
         for o in p.outer_ks:
-            d = self._operand(o.d, 2, _port(o.grad.removeprefix("grad."), "d_"))
+            d = self._operand(o.d, 2, _port(o.grad.removeprefix(GRAD), "d_"))
             dc = self.operands[-1]["what"]
-            x = self._operand(o.x, 2, _port(o.grad.removeprefix("grad."), "xs_"))
+            x = self._operand(o.x, 2, _port(o.grad.removeprefix(GRAD), "xs_"))
             xc = self.operands[-1]["what"]
             prefix = self._grad(o.grad, _op_len(o.d) * k, self.pw)
             self.outer_ks.append({"prefix": prefix, "d": d, "x": x, "rows": _op_len(o.d),
@@ -392,13 +392,13 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
     pw = 2 * n.width - n.frac_bits
     stores = []
     for i, st in enumerate(plan.stores):
-        prefix = _port(st.key.removeprefix("grad."), "g_")
+        prefix = _port(st.key.removeprefix(GRAD), "g_")
         key = parse_key(st.key)
         outer = key is not None and key.is_weight
         term_width = pw if outer else n.width
         span = st.cols if st.by_col else st.rows
         lanes = st.rows * st.k if st.by_col else st.k * st.cols
-        nxt = (_port(plan.stores[i + 1].key.removeprefix("grad."), "g_") + "_out"
+        nxt = (_port(plan.stores[i + 1].key.removeprefix(GRAD), "g_") + "_out"
                if i + 1 < len(plan.stores) else "chain_end")
         stores.append({
             "key": st.key, "prefix": prefix, "rows": st.rows, "cols": st.cols, "k": st.k,

@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 from generator.contract.errors import ConfigError
-from generator.contract.layout import param_shapes
+from generator.contract.layout import grad_key, param_key, param_shapes
 from generator.contract.numerics import quantize_scalar
 from generator.contract.spec import DesignSpec
 
@@ -301,13 +301,15 @@ class _Builder:
                 break  # the through-critic's output is never needed, only its masks
             name = f"{net}_fwd{i + 1}"
             p = Pass(name, net, sizes[i + 1])
-            p.source = Dot(WeightTap(f"{wnet}.w{i}", "row"), known, f"{wnet}.b{i}")
+            p.source = Dot(WeightTap(param_key(wnet, "w", i), "row"), known,
+                           param_key(wnet, "b", i))
             z[i + 1] = p.store = self.buffer(f"{net}.z{i + 1}", sizes[i + 1], name)
             self.passes.append(p)
             if i + 1 < n and not (skip_last and i + 1 == n - 1):
                 out = self.buffer(f"{net}.z{i + 2}", sizes[i + 2], name)
                 p.collective = Collective(
-                    WeightTap(f"{wnet}.w{i + 1}", "col"), sizes[i + 2], out, f"{wnet}.b{i + 1}",
+                    WeightTap(param_key(wnet, "w", i + 1), "col"), sizes[i + 2], out,
+                    param_key(wnet, "b", i + 1),
                     relu_in=True,
                 )
                 z[i + 2] = out
@@ -345,13 +347,13 @@ class _Builder:
             p = Pass(name, net, length)
             need_eps = i > 0 or input_cols is not None
             if need_eps:
-                p.source = Dot(WeightTap(f"{wnet}.w{i}", "col", col0), delta, None)
+                p.source = Dot(WeightTap(param_key(wnet, "w", i), "col", col0), delta, None)
             if i > 0:
                 p.mask_buffer = z[i]
             if grads:
                 xs = self._layer_input(i, z, x0, sizes)
-                p.outer_ks.append(OuterKnownStream(f"grad.{wnet}.w{i}", delta, xs))
-                self.grad(f"grad.{wnet}.w{i}", sizes[i + 1], sizes[i], 0, True,
+                p.outer_ks.append(OuterKnownStream(grad_key(wnet, "w", i), delta, xs))
+                self.grad(grad_key(wnet, "w", i), sizes[i + 1], sizes[i], 0, True,
                           self.spec.batch, name)
             self.passes.append(p)
             if i == 0:
@@ -362,21 +364,21 @@ class _Builder:
             # the collective half: layer i-1 consumes the streamed delta_i
             if grads:
                 x_prev = self._layer_input(i - 1, z, x0, sizes)
-                p.outer_sk.append(OuterStreamKnown(f"grad.{wnet}.w{i - 1}", x_prev))
-                p.bias.append(BiasStream(f"grad.{wnet}.b{i - 1}"))
-                self.grad(f"grad.{wnet}.w{i - 1}", sizes[i], sizes[i - 1], 0, False,
+                p.outer_sk.append(OuterStreamKnown(grad_key(wnet, "w", i - 1), x_prev))
+                p.bias.append(BiasStream(grad_key(wnet, "b", i - 1)))
+                self.grad(grad_key(wnet, "w", i - 1), sizes[i], sizes[i - 1], 0, False,
                           self.spec.batch, name)
-                self.grad(f"grad.{wnet}.b{i - 1}", sizes[i], 1, 0, False, self.spec.batch, name)
+                self.grad(grad_key(wnet, "b", i - 1), sizes[i], 1, 0, False, self.spec.batch, name)
             if i - 1 == 0 and input_cols is None:
                 return None
             c0, m = (0, sizes[i - 1]) if i - 1 > 0 else input_cols
             eps = self.buffer(f"{net}.eps{i - 1}", m, name)
-            p.collective = Collective(WeightTap(f"{wnet}.w{i - 1}", "row", c0), m, eps, None,
-                                      relu_in=False)
+            p.collective = Collective(WeightTap(param_key(wnet, "w", i - 1), "row", c0), m, eps,
+                                      None, relu_in=False)
             if i - 1 == 0:
                 return eps
             dname = self.buffer(f"{net}.delta{i - 1}", sizes[i - 1], name)
-            bias_grad = f"grad.{wnet}.b{i - 2}" if grads else None
+            bias_grad = grad_key(wnet, "b", i - 2) if grads else None
             p.post.append(PostOp("relu_mask", (eps, z[i - 1]), dname, sizes[i - 1], bias_grad))
             if bias_grad:  # updated all at once by the post operation: one row
                 self.grad(bias_grad, 1, sizes[i - 1], 1, False, self.spec.batch, name)
@@ -483,8 +485,8 @@ def build_plan(spec: DesignSpec) -> Plan:
     e_buf = b.buffer("critic.e", 1, fwd_last.name)
     two_over_b = quantize_scalar(2.0 / B, n)
     fwd_last.post.append(PostOp("critic_error", (q_buf, "y"), e_buf, 1,
-                                f"grad.critic.b{cn - 1}", two_over_b))
-    b.grad(f"grad.critic.b{cn - 1}", 1, 1, 1, False, B, fwd_last.name)  # one row of 1
+                                grad_key("critic", "b", cn - 1), two_over_b))
+    b.grad(grad_key("critic", "b", cn - 1), 1, 1, 1, False, B, fwd_last.name)  # one row of 1
     b.grad("q", B, 1, 1, False, 1, fwd_last.name)
     b.backward("critic", "critic", csizes, cz, cx0, (_seg(e_buf, 1),), True, None)
 
@@ -503,8 +505,8 @@ def build_plan(spec: DesignSpec) -> Plan:
     assert eps_a is not None
     t_last = b.passes[-1]
     dmu = b.buffer("actor.delta_mu", A, t_last.name)
-    t_last.post.append(PostOp("tanh_grad", (eps_a, mu), dmu, A, f"grad.actor.b{an - 1}"))
-    b.grad(f"grad.actor.b{an - 1}", 1, A, 1, False, B, t_last.name)  # one row of A
+    t_last.post.append(PostOp("tanh_grad", (eps_a, mu), dmu, A, grad_key("actor", "b", an - 1)))
+    b.grad(grad_key("actor", "b", an - 1), 1, A, 1, False, B, t_last.name)  # one row of A
     b.backward("actor", "actor", asizes, az, s_op, (_seg(dmu, A),), True, None)
 
     _fuse_through(b)
