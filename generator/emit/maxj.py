@@ -28,6 +28,7 @@ from generator.contract.layout import param_shapes
 from generator.contract.numerics import quantize_scalar, tanh_table
 from generator.hw.cycles import compute_cycles
 from generator.hw.plan import Operand, Pass, Plan, operand_len
+from generator.hw.postops import post_kind
 from generator.hw.stream import STATUS_WORDS, stream_layout
 
 from .templating import template_environment
@@ -80,7 +81,8 @@ def _pass_context(p: Pass) -> dict[str, Any]:
     for q in p.post:
         ctx["post"].append({"kind": q.kind, "ins": list(q.ins), "out": q.out,
                             "length": q.length, "bias_grad": q.bias_grad, "const": q.const,
-                            "multipliers": q.multipliers})
+                            "multipliers": q.multipliers,
+                            "stores_q": post_kind(q.kind).stores_q})
     return ctx
 
 

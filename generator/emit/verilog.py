@@ -20,10 +20,12 @@ from generator import __version__
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
 from generator.contract.layout import GRAD, param_shapes, parse_key
+from generator.hw import postops
 from generator.hw.cycles import cycle_report
 from generator.hw.design import Design
 from generator.hw.manifest import MANIFEST, manifest
 from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
+from generator.hw.postops import post_kind
 from generator.hw.stream import STATUS_WORDS, Status
 
 from .templating import template_environment
@@ -213,27 +215,20 @@ class _PassView:
             prefix = self._grad(o.grad, k, self.w)
             self.bias.append({"prefix": prefix, "comment": f"{o.grad}[l] += stream_l"})
         self.post = []
-        names = {"critic_error": ("q", "y"), "tanh": ("z",), "tanh_grad": ("eps", "mu"),
-                 "relu_mask": ("eps", "z")}
         for po in p.post:
+            kind = post_kind(po.kind)
             ins = [(local, self._row(buf, p.core_latency, po.length))
-                   for local, buf in zip(names[po.kind], po.ins, strict=True)]
+                   for local, buf in zip(kind.inputs, po.ins, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
-            if po.kind == "critic_error":
+            if kind.stores_q:
                 self._grad("q", 1, self.w)
-            src = po.ins + ("",)
-            comment = {
-                "critic_error": f"{po.out} = mul(sat(q - y), 2/B); q is stored as a result",
-                "tanh": f"{po.out} = tanh_pwl({src[0]})",
-                "tanh_grad": f"{po.out} = mul({src[0]}, sat(1 - mul(mu, mu)))",
-                "relu_mask": f"{po.out} = {src[0]} where {src[1]} > 0, else 0",
-            }[po.kind]
+            text = postops.comment(kind, po.out, po.ins)
             if po.bias_grad:
-                comment += f"; {po.bias_grad} += {po.out}"
+                text += f"; {po.bias_grad} += {po.out}"
             self.post.append({
                 "kind": po.kind, "name": po.kind, "ins": ins, "out": self._buffer(po.out),
-                "length": po.length, "bias_grad": bias, "comment": comment,
-                "const": _hex(po.const, self.w),
+                "length": po.length, "bias_grad": bias, "comment": text,
+                "const": _hex(po.const, self.w), "stores_q": kind.stores_q,
             })
         if p.deps:
             self.description.append(f"Starts a sample once {', '.join(p.deps)} finished it.")
@@ -249,7 +244,7 @@ class _PassView:
         for entry in self.owns.values():
             entry["exported"] = entry["port"] in readers
         self.owns_list = list(self.owns.values())
-        self.uses_p_width = any(po.kind in ("critic_error", "tanh_grad") for po in p.post)
+        self.uses_p_width = any(post_kind(po.kind).wide_product for po in p.post)
 
     def ports(self) -> list[dict[str, Any]]:
         """The module's ports in a stable order: control, weights, reads, owned, gradients."""
@@ -365,7 +360,7 @@ def render(design: Design) -> dict[str, str]:
         emit(v.module, "pass.sv.j2", f"{v.summary} of the PE chain", p=v.context())
 
     emit(design.top, "top.sv.j2", "top level: AXI4-Stream job interface and the PE chain",
-         **_top_context(plan, views))
+         top=design.top, **_top_context(plan, views))
     return files
 
 

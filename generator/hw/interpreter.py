@@ -1,4 +1,4 @@
-"""Run a :class:`~generator.plan.Plan` on a job in Python, PE by PE.
+"""Run a :class:`~generator.hw.plan.Plan` on a job in Python, PE by PE.
 
 This executes exactly the dataflow the RTL implements -- the same weight taps,
 masks, collective sums and gradient updates, in the numeric contract -- so that
@@ -15,6 +15,7 @@ from generator.contract import numerics as nx
 from generator.contract.layout import Job
 
 from .plan import Collective, Dot, Operand, Pass, Plan, PostOp, WeightTap
+from .postops import post_kind
 
 
 class _State:
@@ -87,22 +88,11 @@ class _State:
             self.run_post(post, b)
 
     def run_post(self, post: PostOp, b: int) -> None:
-        n = self.n
+        kind = post_kind(post.kind)
         ins = [self.buf[name][b] for name in post.ins]
-        if post.kind == "critic_error":
-            q, y = ins
-            out = nx.mul(nx.sat(q - y, n), post.const, n)
-            self.acc["q"][b, 0] = q[0]
-        elif post.kind == "tanh":
-            out = nx.tanh_pwl(ins[0], n)
-        elif post.kind == "tanh_grad":
-            eps, mu = ins
-            out = nx.mul(eps, nx.tanh_deriv(mu, n), n)
-        elif post.kind == "relu_mask":
-            eps, z = ins
-            out = np.where(z > 0, eps, 0)
-        else:
-            raise AssertionError(post.kind)
+        out = kind.run(ins, post.const, self.n)
+        if kind.stores_q:
+            self.acc["q"][b, 0] = ins[0][0]
         self.buf[post.out][b] = out
         if post.bias_grad:
             self.acc[post.bias_grad][0] += out

@@ -29,6 +29,8 @@ from generator.contract.layout import grad_key, param_key, param_shapes
 from generator.contract.numerics import quantize_scalar
 from generator.contract.spec import DesignSpec
 
+from .postops import post_kind
+
 # --- operands ------------------------------------------------------------------------------
 
 
@@ -118,12 +120,9 @@ class BiasStream:
 class PostOp:
     """An element-wise operation on all-at-once vectors, run once per sample at pass end.
 
-    kinds:
-      ``critic_error``: e = mul(sat(q - y), c); writes ``out`` and the q output store;
-      ``tanh``: out = tanh_pwl(z);
-      ``tanh_grad``: out = mul(eps, sat(one - mul(mu, mu)));
-      ``relu_mask``: out = eps where z > 0 else 0.
-    ``bias_grad`` (optional) accumulates ``out`` into an output-layer bias gradient.
+    ``kind`` names an entry of :data:`generator.hw.postops.POST_KINDS` (critic_error,
+    tanh, tanh_grad, relu_mask), which says what it computes. ``bias_grad`` (optional)
+    accumulates ``out`` into an output-layer bias gradient.
     """
 
     kind: str
@@ -133,10 +132,13 @@ class PostOp:
     bias_grad: str | None = None
     const: int = 0  # critic_error: raw 2/B
 
+    def __post_init__(self) -> None:
+        kind = post_kind(self.kind)  # an unknown kind is a plan bug
+        assert len(self.ins) == len(kind.inputs), (self.kind, self.ins)
+
     @property
     def multipliers(self) -> int:
-        per = {"critic_error": 1, "tanh": 1, "tanh_grad": 2, "relu_mask": 0}[self.kind]
-        return per * self.length
+        return post_kind(self.kind).multipliers * self.length
 
 
 @dataclass
