@@ -54,7 +54,8 @@ generate: $(STAMP)
 # report (docs/hardware-report.md): each module the top instantiates is synthesised on its
 # own, two at a time, and the counts are added up, so each run stays within the 4 GiB of
 # the WebAssembly build from PyPI (YOSYS=yowasp; YOSYS=yosys is Debian's 0.23 from make
-# tools, much slower on this RTL). The paper design takes about 20 minutes for xc7.
+# tools, much slower on this RTL). The paper design took 17 minutes for xc7 on 2 cores
+# (docs/hardware-report.md).
 SYNTH_TARGETS ?= xc7 cyclonev
 YOSYS ?= yowasp
 synth: generate tools
@@ -64,10 +65,10 @@ synth: generate tools
 timeline: generate
 	$(BIN)/python -m cosim timeline $(DESIGN)
 
-# The hardware regression: plan, lint/synthesis gates, PE unit and whole-kernel cosimulation.
+# The hardware regression: plan, lint/synthesis gates, PE unit and whole-kernel cosimulation,
+# the RTL training backend: every test marked rtl (pyproject.toml), the slow ones too.
 cosim: $(STAMP) tools
-	$(BIN)/python -m pytest -q tests/test_plan.py tests/test_rtl.py tests/test_rtl_pe.py \
-		tests/test_cosim.py
+	$(BIN)/python -m pytest -q -m hardware
 	$(MAKE) timeline CONFIG=$(CONFIG)
 
 clean:

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import copy
 import math
-import subprocess
-import sys
 
 import pytest
-from conftest import BASE, PAPER, ROOT
+from conftest import BASE, PAPER, assert_cli_error, run_python
 
 from generator.contract.errors import ConfigError
 from generator.contract.spec import build_spec, load_spec
-from generator.hw.autok import DEVICES, FAMILIES, choose_k, dsp_estimate
+from generator.hw.autok import choose_k
 from generator.hw.cycles import compute_cycles
+from generator.hw.design import elaborate
+from generator.hw.devices import DEVICES, FAMILIES, dsp_estimate
 from generator.hw.plan import build_plan
 
 
@@ -53,32 +53,29 @@ BAD = [
 @pytest.mark.parametrize("raw,message", [(r, m) for _, r, m in BAD], ids=[i for i, _, _ in BAD])
 def test_bad_auto_k_is_one_clear_error(raw, message):
     with pytest.raises(ConfigError) as err:
-        build_spec(raw)
+        elaborate(build_spec(raw))
     assert message in str(err.value)
 
 
 def test_paper_does_not_fit_the_small_cyclone_v():
     with pytest.raises(ConfigError, match=r"'hardware.device' = 'cyclonev-5csxc6' \(112 "
                                           r"variable-precision DSP blocks\) cannot hold even"):
-        build_spec(_paper(k="auto", device="cyclonev-5csxc6"))
+        elaborate(build_spec(_paper(k="auto", device="cyclonev-5csxc6")))
 
 
 def test_cli_exits_2_on_a_bad_device(tmp_path):
     text = PAPER.read_text().replace("k = 6", 'k = "auto"\ndevice = "virtex-9"')
     (tmp_path / "c.toml").write_text(text)
-    proc = subprocess.run([sys.executable, "-m", "generator", "generate", str(tmp_path / "c.toml"),
-                           "--out", str(tmp_path / "o")], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120)
-    assert proc.returncode == 2
-    assert "'hardware.device' = 'virtex-9' is not a known device" in proc.stderr
-    assert "Traceback" not in proc.stderr
+    proc = run_python("-m", "generator", "generate", str(tmp_path / "c.toml"),
+                      "--out", str(tmp_path / "o"), timeout=120)
+    assert_cli_error(proc, "'hardware.device' = 'virtex-9' is not a known device")
 
 
 @pytest.mark.parametrize("device", ["stratix-v-5sgsd8", "xc7vx690t"])
 def test_paper_on_a_device_fits_and_beats_the_balanced_choice(device):
-    spec = build_spec(_paper(k="auto", device=device))
+    design = elaborate(build_spec(_paper(k="auto", device=device)))
+    spec, plan = design.spec, design.plan
     dev = DEVICES[device]
-    plan = build_plan(spec)
     assert spec.hardware.k_auto and dict(spec.hardware.k_pass) == {p.name: p.k
                                                                     for p in plan.passes}
     used = dsp_estimate(plan, dev.family)

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.rtl  # python -m bench --quick cosimulates the tiny design in Icarus
 
 EXPECTED = [
     "pytorch gradient", "pytorch update",

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import numpy as np
 import pytest
-from conftest import PAPER, ROOT
+from conftest import PAPER, assert_cli_error, run_python
 
 from generator.contract.golden import golden
 from generator.contract.npzio import load_job, load_outputs
@@ -16,9 +15,7 @@ from generator.contract.spec import load_spec
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "generator", *args], capture_output=True, text=True, cwd=ROOT
-    )
+    return run_python("-m", "generator", *args)
 
 
 @pytest.mark.parametrize("full_range", [False, True])
@@ -64,9 +61,7 @@ def test_bad_npz_is_a_clear_error(tmp_path, fn, message):
     assert run("inputs", str(PAPER), "--out", str(inp)).returncode == 0
     _tamper(inp, tmp_path / "bad.npz", fn)
     proc = run("golden", str(PAPER), "--inputs", str(tmp_path / "bad.npz"), "--out", "x.npz")
-    assert proc.returncode == 2
-    assert message in proc.stderr
-    assert "Traceback" not in proc.stderr
+    assert_cli_error(proc, message)
 
 
 def test_out_of_range_values_rejected(tmp_path):

@@ -4,11 +4,9 @@ clear message naming the key (and a CLI exit status of 2, never a traceback)."""
 from __future__ import annotations
 
 import copy
-import subprocess
-import sys
 
 import pytest
-from conftest import BASE, PAPER, ROOT
+from conftest import BASE, PAPER, ROOT, assert_cli_error, run_python
 
 from generator.contract.errors import ConfigError
 from generator.contract.spec import build_spec, load_spec
@@ -139,12 +137,5 @@ def test_file_errors(tmp_path):
 def test_cli_reports_bad_config_with_status_2(tmp_path, content, message):
     path = tmp_path / "c.toml"
     path.write_text(content)
-    proc = subprocess.run(
-        [sys.executable, "-m", "generator", "demo", str(path)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
-    assert proc.returncode == 2
-    assert message in proc.stderr
-    assert "Traceback" not in proc.stderr
+    proc = run_python("-m", "generator", "demo", str(path))
+    assert_cli_error(proc, message)

@@ -8,23 +8,23 @@ while its RTL is unchanged); each test plays one request of several jobs through
 from __future__ import annotations
 
 import dataclasses
-import shutil
-import subprocess
-import sys
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_cli_error, require_iverilog, run_python
 
 from cosim.driver import run_jobs, run_phases
 from cosim.sim import build
-from generator.contract.golden import Job, golden
+from generator.contract.golden import golden
+from generator.contract.layout import Job
 from generator.contract.npzio import load_outputs
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import load_spec
 from generator.emit.verilog import write_design
 from generator.hw.cycles import cycle_report
+from generator.hw.design import elaborate
 from generator.hw.plan import Plan, build_plan
 from generator.hw.stream import (
     STATUS_BAD_HEADER,
@@ -35,8 +35,12 @@ from generator.hw.stream import (
     encode_job,
 )
 
+pytestmark = [pytest.mark.hardware, pytest.mark.rtl]
+
 ROOT = Path("build/cosim")
-ALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest", "paper", "paper_wide"]
+ALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest",
+       pytest.param("paper", marks=pytest.mark.slow),
+       pytest.param("paper_wide", marks=pytest.mark.slow)]
 SMALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest"]
 
 
@@ -51,16 +55,16 @@ def _spec(config: str):
 
 @cache
 def _design(config: str) -> tuple[Plan, Path]:
-    plan = build_plan(_spec(config))
+    design = elaborate(_spec(config))
     out = ROOT / config
-    write_design(plan, out)
-    return plan, out
+    write_design(design, out)
+    return design.plan, out
 
 
 def _build(config: str, sim: str = "verilator"):
     plan, out = _design(config)
-    if sim == "icarus" and shutil.which("iverilog") is None:
-        pytest.fail("iverilog is missing: run 'make tools' (CI installs it)")
+    if sim == "icarus":
+        require_iverilog()
     return plan, build(out, sim)
 
 
@@ -172,8 +176,8 @@ def test_icarus_agrees(config):
         _check(plan, computed, run, reuse)
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=600)
+def _cli(*args: str):
+    return run_python(*args, timeout=600)
 
 
 def test_cosim_run_cli_with_waves(tmp_path):
@@ -206,8 +210,7 @@ def test_cosim_run_cli_errors(tmp_path):
     bad = tmp_path / "bad.npz"
     np.savez(bad, s=np.zeros(3, np.int32))
     proc = _cli("-m", "cosim", "run", str(design), "--inputs", str(bad), "--out", "y.npz")
-    assert proc.returncode == 2 and "missing array" in proc.stderr
-    assert "Traceback" not in proc.stderr
+    assert_cli_error(proc, "missing array")
 
 
 def test_cosim_demo_agrees_with_the_golden_model():

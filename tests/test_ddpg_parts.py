@@ -13,7 +13,8 @@ from ddpg.replay import Batch, ReplayBuffer
 from ddpg.state import load_state, save_state
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
-from generator.contract.golden import Job, actor_forward, critic_forward, golden
+from generator.contract.golden import actor_forward, critic_forward, golden
+from generator.contract.layout import Job
 from generator.contract.spec import load_spec
 
 

@@ -22,6 +22,7 @@ from generator.contract.golden import golden
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import load_spec
 from generator.hw.cycles import cycle_report
+from generator.hw.design import elaborate
 from generator.hw.plan import build_plan
 from generator.hw.stream import STATUS_BAD_HEADER, STATUS_SHORT, decode_result, encode_job
 
@@ -76,6 +77,8 @@ def _train(backend: str, run_dir) -> tuple[list[str], Trainer]:
     return hashes, trainer
 
 
+@pytest.mark.rtl
+@pytest.mark.slow
 def test_rtl_training_is_bit_identical_to_fixed_after_every_update(tmp_path, small):
     fixed, _ = _train("fixed", tmp_path / "fixed")
     rtl, trainer = _train("rtl", tmp_path / "rtl")
@@ -92,6 +95,7 @@ def test_rtl_training_is_bit_identical_to_fixed_after_every_update(tmp_path, sma
     trainer.backend.close()
 
 
+@pytest.mark.rtl
 @pytest.mark.parametrize("where", ["arm_small", "tiny_128"])
 def test_harness_matches_golden_on_full_range_jobs(where, small):
     if where == "arm_small":
@@ -118,9 +122,10 @@ def test_harness_matches_golden_on_full_range_jobs(where, small):
             h.close()
 
 
+@pytest.mark.rtl
 def test_protocol_status_is_reported_and_the_design_recovers(small):
     spec, _ = small
-    exe = build_harness(design_for(spec))
+    exe = build_harness(design_for(elaborate(spec)))
     plan = build_plan(spec)
     job = make_job(spec, seed=3)
     with StreamHarness(exe, plan) as h:
@@ -135,9 +140,10 @@ def test_protocol_status_is_reported_and_the_design_recovers(small):
         assert all(np.array_equal(got[k], expected[k]) for k in expected)
 
 
+@pytest.mark.rtl
 def test_harness_errors_raise_instead_of_hanging(small, tmp_path):
     spec, _ = small
-    exe = build_harness(design_for(spec))
+    exe = build_harness(design_for(elaborate(spec)))
     plan = build_plan(spec)
     job = make_job(spec, seed=0)
     # the design does not finish within the cycle budget: an error record, exit status 3
@@ -166,6 +172,7 @@ def test_harness_errors_raise_instead_of_hanging(small, tmp_path):
     assert os.path.exists(exe)
 
 
+@pytest.mark.rtl
 def test_make_backend_rtl_runs_the_job_through_the_rtl(small):
     spec, h = small
     backend = make_backend("rtl", spec)

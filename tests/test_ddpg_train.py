@@ -13,8 +13,8 @@ from conftest import ROOT
 from test_export import _build
 
 import arm
+from ddpg.checkpoint import load_checkpoint
 from ddpg.evaluate import evaluate_run
-from ddpg.export import load_checkpoint
 from ddpg.nets import quantize_net
 from ddpg.state import load_state
 from ddpg.train import TrainConfig, Trainer, make_env, read_metrics
@@ -120,7 +120,8 @@ def test_exported_c_policy_drives_the_arm_like_python(tmp_path):
     def py_step(obs):
         raw = actor_forward(spec, raw_actor, nx.quantize(np.asarray(obs, float)[None], n))[0]
         act = nx.to_float(raw, n)
-        return np.concatenate([act[:4], [1.0 if raw[4] > 0 else -1.0]]), raw
+        m = arm.MAGNET_ACTION
+        return np.concatenate([act[:m], [1.0 if raw[m] > 0 else -1.0]]), raw
 
     trajectories = []
     for step in (c_step, py_step):
@@ -167,6 +168,6 @@ def test_guided_prefixes_and_binary_magnet_in_the_buffer(tmp_path):
     trainer.train(progress=False)
     guided = [r["guided"] for r in read_metrics(tmp_path / "g")]
     assert all(1 <= g <= cfg.guide_max_steps for g in guided) and len(set(guided)) > 1
-    magnet = trainer.buffer.a[: trainer.buffer.size, 4]
+    magnet = trainer.buffer.a[: trainer.buffer.size, arm.MAGNET_ACTION]
     assert set(np.unique(magnet)) <= {-1.0, 1.0}
     assert Trainer(cfg, tmp_path / "h").guide_steps() == guided[0]  # episode 0, again

@@ -9,8 +9,9 @@ from conftest import PAPER, make_spec
 from pyref import pyref_job
 
 from generator.contract import numerics as nx
-from generator.contract.golden import Job, golden, output_shapes, reference
+from generator.contract.golden import golden, reference
 from generator.contract.kernel import FloatArith, forward
+from generator.contract.layout import Job, output_shapes
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import load_spec
 

@@ -6,19 +6,17 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 import tree_sitter_java as tsj
-from conftest import ROOT
+from conftest import ROOT, run_python
 from tree_sitter import Language, Parser
 
-from generator.contract.golden import param_shapes
+from generator.contract.layout import param_shapes
 from generator.contract.spec import load_spec
 from generator.emit.maxj import render_maxj
-from generator.hw.cycles import stream_layout
 from generator.hw.plan import build_plan
+from generator.hw.stream import stream_layout
 
 PARSER = Parser(Language(tsj.language()))
 
@@ -151,9 +149,8 @@ def test_maxj_follows_the_plan_when_k_changes(tmp_path):
 
 def test_generate_both_writes_the_verilog_and_maxj_of_one_plan(tmp_path):
     out = tmp_path / "tiny"
-    proc = subprocess.run([sys.executable, "-m", "generator", "generate", "configs/tiny.toml",
-                           "--out", str(out), "--backend", "both"], capture_output=True,
-                          text=True, cwd=ROOT, timeout=120)
+    proc = run_python("-m", "generator", "generate", "configs/tiny.toml", "--out", str(out),
+                      "--backend", "both", timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "NOT compiled" in proc.stdout
     man = json.loads((out / "manifest.json").read_text())
@@ -167,7 +164,6 @@ def test_generate_both_writes_the_verilog_and_maxj_of_one_plan(tmp_path):
     assert [x["key"] for x in man["stream"]["output"][1]["layout"]] == c["RESULT_KEYS"]
     assert [p["multipliers"] for p in man["passes"]] == c["PASS_MULTIPLIERS"]
     assert (out / "maxj/src/pechain/TinyManager.maxj").is_file()
-    proc = subprocess.run([sys.executable, "-m", "generator", "generate", "configs/tiny.toml",
-                           "--out", str(tmp_path / "v"), "--backend", "verilog"],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    proc = run_python("-m", "generator", "generate", "configs/tiny.toml", "--out",
+                      str(tmp_path / "v"), "--backend", "verilog", timeout=120)
     assert proc.returncode == 0 and not (tmp_path / "v" / "maxj").exists()

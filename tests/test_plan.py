@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
 
 from generator.cli import main as generator_main
 from generator.contract.errors import ConfigError
@@ -18,7 +19,8 @@ from generator.hw.cycles import compute_cycles, cycle_report, pass_schedule
 from generator.hw.interpreter import run_plan
 from generator.hw.plan import build_plan
 
-CONFIGS = sorted(p.stem for p in Path("configs").glob("*.toml"))
+# the plan is what the RTL is generated from: part of the hardware regression (make cosim)
+pytestmark = pytest.mark.hardware
 
 
 def _spec(name: str):

@@ -5,12 +5,10 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, run_python
 
 from generator.contract.spec import load_spec
 from generator.flow.report import predicted_issues, utilisation
@@ -21,9 +19,8 @@ from generator.hw.plan import build_plan
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "tiny"
-    proc = subprocess.run([sys.executable, "-m", "generator", "generate", "configs/tiny.toml",
-                           "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
-                          timeout=120)
+    proc = run_python("-m", "generator", "generate", "configs/tiny.toml", "--out", str(out),
+                      timeout=120)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -55,9 +52,9 @@ def test_html_is_self_contained(tiny):
     ET.fromstring("<svg" + body + "</svg>")
 
 
+@pytest.mark.rtl
 def test_timeline_from_simulation_equals_the_cycle_model(tiny):
-    proc = subprocess.run([sys.executable, "-m", "cosim", "timeline", str(tiny)],
-                          capture_output=True, text=True, cwd=ROOT, timeout=900)
+    proc = run_python("-m", "cosim", "timeline", str(tiny), timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     plan = build_plan(load_spec(ROOT / "configs/tiny.toml"))
     doc = json.loads((tiny / "timeline.json").read_text())
@@ -75,6 +72,6 @@ def test_timeline_from_simulation_equals_the_cycle_model(tiny):
     assert "![timeline.svg](timeline.svg)" in md
     ET.fromstring((tiny / "timeline.svg").read_text())
     # a regenerated design keeps the measured timeline in its report
-    subprocess.run([sys.executable, "-m", "generator", "generate", "configs/tiny.toml", "--out",
-                    str(tiny)], check=True, capture_output=True, cwd=ROOT, timeout=120)
+    run_python("-m", "generator", "generate", "configs/tiny.toml", "--out", str(tiny),
+               check=True, timeout=120)
     assert "Multiplier utilisation implied" in (tiny / "report.md").read_text()

@@ -9,19 +9,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import shutil
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_iverilog
 
 from cosim.sim import build_sources, play
 from generator.contract import numerics as nx
 from generator.contract.kernel import FixedArith
 from generator.contract.spec import NumericSpec, load_spec
 from generator.emit.verilog import render
-from generator.hw.plan import build_plan
+from generator.hw.design import elaborate
+
+pytestmark = [pytest.mark.hardware, pytest.mark.rtl]
 
 ROOT = Path("build/pe")
 FORMATS = {
@@ -37,7 +39,7 @@ FORMATS = {
 def _sources(fmt: str) -> tuple[Path, ...]:
     """The PE files rendered for one number format (the tanh table depends on it)."""
     spec = dataclasses.replace(load_spec("configs/tiny.toml"), numeric=FORMATS[fmt])
-    files = render(build_plan(spec))
+    files = render(elaborate(spec))
     out = ROOT / fmt / "rtl"
     out.mkdir(parents=True, exist_ok=True)
     names = ["fx_mul.sv", "fx_sat.sv", "pe_distributive.sv", "pe_collective.sv", "pe_outer.sv",
@@ -48,8 +50,7 @@ def _sources(fmt: str) -> tuple[Path, ...]:
 
 
 def _run(fmt: str, top: str, params: dict[str, int], request: dict) -> list[dict[str, int]]:
-    if shutil.which("iverilog") is None:
-        pytest.fail("iverilog is missing: run 'make tools' (CI installs it)")
+    require_iverilog()
     tag = "_".join(f"{k}{v}" for k, v in sorted(params.items()))
     b = build_sources(list(_sources(fmt)), top, ROOT / fmt / f"{top}_{tag}", "icarus",
                       parameters=params)

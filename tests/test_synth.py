@@ -7,14 +7,13 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-import sys
 
 import pytest
-from conftest import ROOT
+from conftest import assert_cli_error, run_python
 
 from generator.contract.spec import load_spec
 from generator.flow.synth import classify, read_stat, yosys_executable
-from generator.hw.autok import FAMILIES
+from generator.hw.devices import FAMILIES
 from generator.hw.plan import build_plan
 
 MICRO = """name = "micro"
@@ -35,8 +34,7 @@ k = 1
 
 
 def _run(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "generator", *args], capture_output=True,
-                          text=True, cwd=ROOT, timeout=900, **kw)
+    return run_python("-m", "generator", *args, timeout=900, **kw)
 
 
 def test_classify_counts_cells_by_kind():
@@ -57,6 +55,7 @@ def test_read_stat_rejects_text_output(tmp_path):
         read_stat(tmp_path / "s.json")
 
 
+@pytest.mark.yosys
 @pytest.mark.parametrize("target,command", [
     ("xc7", "synth_xilinx -family xc7 -top fx_mul"),
     ("cyclonev", "synth_intel_alm -family cyclonev -top fx_mul"),
@@ -86,6 +85,7 @@ def test_dsp_cost_of_one_multiply_is_what_yosys_maps(tmp_path, target, command):
         assert blocks == FAMILIES[target].per_multiplier(w), (w, cells)
 
 
+@pytest.mark.yosys
 def test_synth_cli_writes_counts_into_manifest_and_report(tmp_path):
     (tmp_path / "c.toml").write_text(MICRO)
     design = tmp_path / "micro"
@@ -108,6 +108,7 @@ def test_synth_cli_writes_counts_into_manifest_and_report(tmp_path):
     assert json.loads((design / "manifest.json").read_text())["resources"]["yosys"]["xc7"] == res
 
 
+@pytest.mark.yosys
 def test_synth_per_module_adds_up_the_modules(tmp_path):
     """--per-module: every module the top instantiates synthesised on its own, the top with
     them as black boxes; the design's cells are the sum, and the multipliers (inside the
@@ -152,5 +153,5 @@ def test_cli_errors_exit_2(tmp_path, args, message):
     if "{d}" in args:
         assert _run("generate", "configs/tiny.toml", "--out", str(design)).returncode == 0
     proc = _run(*[a.format(d=design, tmp=tmp_path) for a in args])
-    assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr
+    assert_cli_error(proc, message)
 
