@@ -8,7 +8,7 @@ the arm only defines the hook: a *checkpoint loader* is a callable ``path -> pol
 through the Python entry point group :data:`LOADER_GROUP` (the DDPG trainer registers
 ``ddpg.policy:load_actor_policy`` there) or registered at run time with
 :func:`register_checkpoint_loader`.  A loader raises ``ValueError`` for a file it cannot load as
-a policy for this environment (``generator.errors.ConfigError`` is one).  If no loader is
+a policy for this environment (``generator.contract.errors.ConfigError`` is one).  If no loader is
 installed the error says so rather than running something that only looks like the trained
 policy.
 """
@@ -66,7 +66,8 @@ def load_checkpoint(path: Path) -> Callable[[np.ndarray], np.ndarray]:
 
     Raises:
         NotImplementedError: if no checkpoint loader is installed.
-        ValueError: if ``path`` is not an actor checkpoint (``generator.errors.ConfigError``) or
+        ValueError: if ``path`` is not an actor checkpoint (a
+            ``generator.contract.errors.ConfigError``) or
             its actor does not fit this environment's observation and action sizes (the first
             loader's error when none accepts the file).
     """

@@ -8,8 +8,8 @@ per simulated cycle, which makes it fast enough to be a training backend.
 
 Builds are cached under ``build/rtl/harness/<digest>/``, keyed by the RTL sources,
 the harness source, the compiler flags and the Verilator version; designs generated
-from a spec go to ``build/rtl/designs/<name>-<config hash>/``. Both are guarded by a
-file lock, so concurrent processes share one build.
+from a spec go to ``build/rtl/designs/<name>-<hash of the generated text>/``. Both are
+guarded by a file lock, so concurrent processes share one build.
 """
 
 from __future__ import annotations
@@ -225,7 +225,7 @@ class StreamHarness:
         return JobResult(status, cycles, result.outputs), frame.job_cycles
 
     def outputs(self, job: Job, reuse_params: bool = False) -> dict[str, np.ndarray]:
-        """The job's outputs, as :func:`generator.golden.golden` returns them; a status
+        """The job's outputs, as :func:`generator.contract.golden.golden` returns them; a status
         other than ok is a :class:`HarnessError`."""
         result, _ = self.run_job(job, reuse_params)
         if result.status != STATUS_OK or result.outputs is None:

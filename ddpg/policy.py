@@ -31,7 +31,8 @@ def load_actor_policy(path: str | Path) -> Callable[[np.ndarray], np.ndarray]:
     """Load a DDPG actor checkpoint as an ``obs -> action`` callable for the arm.
 
     Raises:
-        ValueError: if ``path`` is not an actor checkpoint (``generator.errors.ConfigError``) or
+        ValueError: if ``path`` is not an actor checkpoint (a
+            ``generator.contract.errors.ConfigError``) or
             its actor does not fit the arm's observation and action sizes.
     """
     ckpt = load_checkpoint(path)

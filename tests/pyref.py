@@ -1,6 +1,6 @@
 """An independent, deliberately naive implementation of docs/numerics.md in Python ints.
 
-It shares no code with ``generator.numerics`` or ``generator.kernel``: loops over
+It shares no code with ``generator.contract.numerics`` or ``generator.contract.kernel``: loops over
 scalars, Python's unbounded integers and ``fractions.Fraction`` for the tanh
 breakpoints. The golden model must agree with it on every bit.
 """

@@ -1,7 +1,7 @@
 """Design config (TOML) -> validated, immutable :class:`DesignSpec`.
 
 Every way a config can be wrong is caught here and reported as one
-:class:`~generator.errors.ConfigError` naming the key and what is allowed, so
+:class:`~generator.contract.errors.ConfigError` naming the key and what is allowed, so
 nothing downstream (golden model, emitters, training) has to re-check.
 """
 

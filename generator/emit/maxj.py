@@ -2,7 +2,7 @@
 
 NOT COMPILED: MaxCompiler is not available to this project, so the output has never been
 built by it. What is checked (tests/test_maxj.py): every file parses as Java (tree-sitter),
-its stream layout constants are the plan's (the same :func:`generator.cycles.stream_layout`
+its stream layout constants are the plan's (the same :func:`generator.hw.stream.stream_layout`
 the Verilog top and the host use), and the multipliers its generation-time loops
 instantiate, pass by pass and PE by PE, are the plan's multiplier groups.
 

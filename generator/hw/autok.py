@@ -8,7 +8,7 @@ are the smallest ones giving each distinct ``ceil(L/K)`` (cycles per sample). Th
 1. the balanced design: the fewest cycles per sample G such that every pass at
    ``K = ceil(L/G)`` fits the budget (what the paper did, K = 6 everywhere);
 2. then, greedily, the step of one pass to its next useful K that lowers the compute
-   cycles of the cycle model (:mod:`generator.cycles`, exact) most per DSP block, while
+   cycles of the cycle model (:mod:`generator.hw.cycles`, exact) most per DSP block, while
    the design still fits, until no step helps.
 
 The result is written into the spec as explicit per-pass K (``k_pass``), so the plan,
