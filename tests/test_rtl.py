@@ -50,11 +50,11 @@ def _sources(design: Path) -> list[str]:
 @pytest.mark.rtl
 @pytest.mark.parametrize("config", CONFIGS)
 def test_verilator_lint_wall_is_silent(designs, config):
-    tool_env()
+    env = tool_env()
     proc = subprocess.run(
-        ["verilator", "--lint-only", "-Wall", "--top-module", TOP,
-         *_sources(designs(config))],
-        capture_output=True, text=True, timeout=300,
+        [shutil.which("verilator", path=env["PATH"]) or "verilator", "--lint-only", "-Wall",
+         "--top-module", TOP, *_sources(designs(config))],
+        capture_output=True, text=True, timeout=300, env=env,
     )
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-4000:]
 

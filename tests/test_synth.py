@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 from conftest import assert_cli_error, run_python
@@ -16,21 +17,8 @@ from generator.flow.synth import classify, read_stat, yosys_executable
 from generator.hw.devices import FAMILIES
 from generator.hw.plan import build_plan
 
-MICRO = """name = "micro"
-[network]
-state_size = 1
-action_size = 1
-batch = 2
-actor_hidden = [2]
-critic_hidden = [2]
-[numeric]
-int_bits = 4
-frac_bits = 12
-tanh_range = 2.0
-tanh_segments = 16
-[hardware]
-k = 1
-"""
+BASELINES = Path(__file__).resolve().parent / "baselines"
+MICRO = (BASELINES / "micro.toml").read_text()  # a very small design: the baselines' own
 
 
 def _run(*args, **kw):
@@ -108,21 +96,30 @@ def test_synth_cli_writes_counts_into_manifest_and_report(tmp_path):
     assert json.loads((design / "manifest.json").read_text())["resources"]["yosys"]["xc7"] == res
 
 
+@pytest.fixture(scope="module")
+def micro_per_module(tmp_path_factory):
+    """The micro design synthesised per module for xc7 (once for this file's tests; Cyclone V
+    takes minutes more here, so its baseline is re-measured by ``make baselines`` only)."""
+    tmp = tmp_path_factory.mktemp("micro")
+    (tmp / "c.toml").write_text(MICRO)
+    design = tmp / "micro"
+    assert _run("generate", str(tmp / "c.toml"), "--out", str(design)).returncode == 0
+    proc = _run("synth", str(design), "--target", "xc7", "--per-module", "--jobs", "2")
+    assert proc.returncode == 0, proc.stderr
+    return design
+
+
 @pytest.mark.yosys
-def test_synth_per_module_adds_up_the_modules(tmp_path):
+def test_synth_per_module_adds_up_the_modules(micro_per_module):
     """--per-module: every module the top instantiates synthesised on its own, the top with
     them as black boxes; the design's cells are the sum, and the multipliers (inside the
     modules, none across their boundaries) map to as many DSP48E1 as in the flat run."""
-    (tmp_path / "c.toml").write_text(MICRO)
-    design = tmp_path / "micro"
-    assert _run("generate", str(tmp_path / "c.toml"), "--out", str(design)).returncode == 0
-    proc = _run("synth", str(design), "--target", "xc7", "--per-module", "--jobs", "2")
-    assert proc.returncode == 0, proc.stderr
+    design = micro_per_module
     doc = json.loads((design / "synth" / "xc7" / "stat.json").read_text())
     units = doc["units"]
     modules = {u["module"] for u in units.values()}
     # the five passes, two load buffers and a store per gradient, and the top's own logic
-    plan = build_plan(load_spec(tmp_path / "c.toml"))
+    plan = build_plan(load_spec(design.parent / "c.toml"))
     assert len(units) == len(plan.passes) + 2 + len(plan.stores) + 1 == len(modules)
     # no black-box instances in the sum, and I/O buffers only at the chip's top
     cells = doc["design"]["num_cells_by_type"]
@@ -139,12 +136,36 @@ def test_synth_per_module_adds_up_the_modules(tmp_path):
     assert res["dsp"] == sum(u["dsp"] for k, u in units.items() if k != "top")
 
 
+@pytest.mark.yosys
+def test_counts_stay_at_the_committed_baselines(micro_per_module):
+    """A change that moves a small design's resource counts by more than the stated
+    tolerance fails here, not in a document: re-measure with ``make baselines`` and commit
+    the new tests/baselines/micro.json with the change that moved them on purpose."""
+    base = json.loads((BASELINES / "micro.json").read_text())
+    man = json.loads((micro_per_module / "manifest.json").read_text())
+    assert man["config_hash"] == base["config_hash"], "tests/baselines/micro.toml changed"
+    tol, slack = base["tolerance"], base["slack"]
+    moved = []
+    measured = man["resources"]["yosys"]
+    assert "xc7" in measured and set(measured) <= set(base["targets"])
+    for target, got in measured.items():
+        want = base["targets"][target]
+        for kind in ("dsp", "lut", "ff", "bram"):
+            if abs(got[kind] - want[kind]) > max(tol * want[kind], slack):
+                moved.append(f"{target} {kind}: {want[kind]} -> {got[kind]}")
+        if got["yosys"] != want["yosys"]:
+            moved.append(f"{target}: measured with {got['yosys']}, baseline {want['yosys']}")
+    assert not moved, ("resource counts moved beyond the baseline's tolerance "
+                       f"({tol:.0%}, at least {slack} cells): " + "; ".join(moved)
+                       + " -- re-measure with 'make baselines' if that is intended")
+
+
 @pytest.mark.parametrize("args,message", [
     (["synth", "{d}", "--target", "stratix-v"], "unknown synthesis target 'stratix-v'; "
                                                  "allowed: xc7, cyclonev, generic"),
     (["synth", "{tmp}/nothing"], "is not a generated design (no manifest.json)"),
     (["synth", "{d}", "--yosys", "no-such-yosys"], "Yosys 'no-such-yosys' not found"),
-    (["synth", "{d}", "--per-module", "--jobs", "0"], "'0' is not a whole number of at least 1"),
+    (["synth", "{d}", "--per-module", "--jobs", "0"], "'0' is not a whole number >= 1"),
     (["generate", "configs/tiny.toml", "--out", "{tmp}/x", "--backend", "vhdl"],
      "unknown backend 'vhdl'"),
 ])

@@ -74,14 +74,30 @@ class Device:
     family: str
     dsp: int
     source: str
+    # the other resources, in the units synthesis counts them in for the family (None:
+    # not known here, so not checked): LUTs (xc7: LUT6; Intel: ALUTs, two per ALM),
+    # flip-flops, block RAMs (xc7: RAMB36; Stratix V: M20K; Cyclone V: M10K)
+    lut: int | None = None
+    ff: int | None = None
+    bram: int | None = None
+    capacity_source: str = ""
 
 
 DEVICES: dict[str, Device] = {
     "stratix-v-5sgsd8": Device(
         "stratix-v-5sgsd8", "stratix-v", 1963,
-        "the paper's Table II (MAX4 board, 1,963 DSP blocks = 3,926 18x18 multipliers)"),
-    "xc7vx690t": Device("xc7vx690t", "xc7", 3600,
-                        "Xilinx 7 Series product table (DS180): 3,600 DSP48E1 slices"),
+        "the paper's Table II (MAX4 board, 1,963 DSP blocks = 3,926 18x18 multipliers)",
+        lut=2 * 262_400, ff=4 * 262_400, bram=2_567,
+        capacity_source="Intel, Stratix V Device Overview (ID 683258), GS device features: "
+                        "5SGSD8 262,400 ALMs, 2,567 M20K blocks; an ALM holds two ALUTs and "
+                        "four registers (Stratix V Device Handbook, ID 683665, 1.1.5)"),
+    "xc7vx690t": Device(
+        "xc7vx690t", "xc7", 3600,
+        "Xilinx 7 Series product table (DS180): 3,600 DSP48E1 slices",
+        lut=433_200, ff=866_400, bram=1_470,
+        capacity_source="Xilinx 7 Series FPGAs Data Sheet: Overview (DS180), Virtex-7 T: "
+                        "XC7VX690T 108,300 slices (4 LUT6 and 8 flip-flops each), 1,470 "
+                        "36 Kb block RAMs"),
     "cyclonev-5csxc6": Device("cyclonev-5csxc6", "cyclonev", 112,
                               "Intel Cyclone V product table: 5CSXC6, 112 variable-precision "
                               "DSP blocks"),
