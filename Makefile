@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CONFIG ?= configs/paper.toml
 
-.PHONY: demo test lint train bench clean generate cosim tools synth timeline
+.PHONY: demo test lint train bench clean generate cosim tools synth timeline firmware baselines
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,16 @@ EPISODES ?= 2000
 SEED     ?= 0
 train: $(STAMP)
 	$(BIN)/python -m ddpg train --task $(TASK) --backend $(BACKEND) --episodes $(EPISODES) --seed $(SEED)
+
+# The exported policy and the control loop, built on this host with gcc -std=c99 -Wall -Wextra
+# -pedantic -Werror against host versions of the board_* hooks (firmware/host_board.c), and
+# checked bit for bit against the golden actor. CHECKPOINT defaults to the newest checkpoint
+# of the run make train writes (TASK, BACKEND, SEED).
+CHECKPOINT ?= $(lastword $(sort $(wildcard runs/$(TASK)-$(BACKEND)-s$(SEED)/checkpoints/ep*.npz)))
+FIRMWARE_OUT ?= firmware/build
+firmware: $(STAMP)
+	@test -n "$(CHECKPOINT)" || { echo "error: no checkpoint in runs/$(TASK)-$(BACKEND)-s$(SEED)/checkpoints: run make train first, or give CHECKPOINT=PATH" >&2; exit 2; }
+	$(BIN)/python -m ddpg export $(CHECKPOINT) --out $(FIRMWARE_OUT) --check
 
 # Every benchmark in one process -> bench/results/latest.{json,md} and plots (docs/benchmarks.md).
 # PyTorch is the baseline: the pinned CPU build (a plain 'torch' would pull a CUDA build).
@@ -61,6 +71,11 @@ YOSYS ?= yowasp
 synth: generate tools
 	$(BIN)/python -m generator synth $(DESIGN) --yosys $(YOSYS) --per-module $(foreach t,$(SYNTH_TARGETS),--target $(t))
 
+# Re-measure the committed resource baselines (tests/baselines/*.json) that tests/test_synth.py
+# holds small designs to: run after an RTL change that moves the counts on purpose.
+baselines: $(STAMP)
+	$(BIN)/python tests/baselines/update.py
+
 # Which pass is busy in which cycle of one job, measured in Verilator -> the design report.
 timeline: generate
 	$(BIN)/python -m cosim timeline $(DESIGN)
@@ -71,5 +86,7 @@ cosim: $(STAMP) tools
 	$(BIN)/python -m pytest -q -m hardware
 	$(MAKE) timeline CONFIG=$(CONFIG)
 
+# Generated designs and every simulator build (a design's sim_build/ is 150-400 MB), the
+# exported firmware; never runs/ (trained policies).
 clean:
-	rm -rf hw_out/*/ build sim_build .pytest_cache .hypothesis
+	rm -rf hw_out/*/ build sim_build firmware/build .pytest_cache .hypothesis

@@ -47,6 +47,15 @@ _S_TGT_CYL = observation.SLICES["target_from_cylinder"]
 _S_CARRIED = observation.SLICES["carried"]
 
 
+def _is_int(value: object) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool)
+
+
 class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
     """Relocate the iron cylinder of ``task`` with the 4-DoF electromagnet arm.
 
@@ -87,8 +96,16 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         self.task = get_task(task)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if episode_steps < 1:
-            raise ValueError(f"episode_steps must be >= 1, got {episode_steps}")
+        if not _is_int(episode_steps) or episode_steps < 1:
+            raise ValueError(f"episode_steps must be a whole number >= 1, got {episode_steps!r}")
+        for name, value in (("pose_noise", pose_noise), ("position_noise", position_noise)):
+            if not _is_real(value) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not _is_real(control_hz) or not math.isfinite(control_hz) or control_hz <= 0:
+            raise ValueError(f"control_hz must be a finite number > 0, got {control_hz!r}")
+        for name, value in (("width", width), ("height", height)):
+            if not _is_int(value) or value < 1:
+                raise ValueError(f"{name} must be a whole number of pixels >= 1, got {value!r}")
         self.render_mode = render_mode
         self.weights = weights or RewardWeights()
         self.model = load_model()

@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +18,8 @@ import numpy as np
 from arm.env import ArmRelocateEnv
 from arm.policy import load_policy
 from arm.tasks import TASK_NAMES, get_task
+from generator.contract.errors import CliParser, ConfigError, positive_int, seed_int
+from generator.contract.files import atomic_path, check_outputs
 
 
 def record_episode(
@@ -59,13 +60,14 @@ def frame_strip(frames: Sequence[np.ndarray], count: int = 6, columns: int = 3) 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("task", help=f"one of {', '.join(TASK_NAMES)}")
+    parser = CliParser(prog="python -m arm.render", description=__doc__.splitlines()[0])
+    parser.add_argument("task", help=f"one of {', '.join(TASK_NAMES)} (either case)")
     parser.add_argument("--policy", default="scripted", help="'scripted' or a checkpoint path")
-    parser.add_argument("--out", required=True, type=Path, help="FILE.mp4 or FILE.png")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--width", type=int, default=480)
-    parser.add_argument("--height", type=int, default=360)
+    parser.add_argument("--out", required=True, type=Path,
+                        help="FILE.mp4 or FILE.png; replaced only once the episode is rendered")
+    parser.add_argument("--seed", type=seed_int, default=0, help="a whole number >= 0")
+    parser.add_argument("--width", type=positive_int, default=480, help="pixels (>= 1)")
+    parser.add_argument("--height", type=positive_int, default=360, help="pixels (>= 1)")
     args = parser.parse_args(argv)
     try:
         task = get_task(args.task).name
@@ -74,16 +76,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     suffix = args.out.suffix.lower()
     if suffix not in (".mp4", ".png"):
         parser.error(f"--out must end in .mp4 or .png, got {args.out.name!r}")
+    from arm.model import load_model
+
+    vis = load_model().vis.global_
+    for name, limit in (("width", vis.offwidth), ("height", vis.offheight)):
+        if getattr(args, name) > limit:
+            parser.error(f"argument --{name}: at most {limit} pixels (the offscreen framebuffer "
+                         f"of the arm model is {vis.offwidth} x {vis.offheight})")
     try:
+        if args.out.is_dir():
+            raise ConfigError(f"--out {args.out} is a directory")
+        if args.policy != "scripted":
+            check_outputs([("--out", args.out)], [("--policy", args.policy)])
         frames, info = record_episode(task, args.policy, args.seed, args.width, args.height)
+        # the file is replaced only by a complete video or image (never half-written)
+        with atomic_path(args.out) as tmp:
+            if suffix == ".mp4":
+                iio.imwrite(tmp, np.stack(frames), fps=10, codec="libx264", macro_block_size=8)
+            else:
+                iio.imwrite(tmp, frame_strip(frames))
     except (FileNotFoundError, NotImplementedError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".mp4":
-        iio.imwrite(args.out, np.stack(frames), fps=10, codec="libx264", macro_block_size=8)
-    else:
-        iio.imwrite(args.out, frame_strip(frames))
     print(
         f"wrote {args.out} ({len(frames)} frames); task {task}, success {info['is_success']}, "
         f"final error {1000 * float(info['r4']):.1f} mm"

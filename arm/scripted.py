@@ -10,7 +10,6 @@ Run ``python -m arm.scripted --task A --episodes 50`` to measure its success rat
 
 from __future__ import annotations
 
-import argparse
 import enum
 import sys
 from collections.abc import Sequence
@@ -21,6 +20,7 @@ import numpy as np
 from arm import observation
 from arm.kinematics import ArmGeometry, inverse_kinematics
 from arm.model import load_model
+from generator.contract.errors import CliParser, positive_int, seed_int
 
 
 class Phase(enum.IntEnum):
@@ -144,10 +144,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from arm.env import ArmRelocateEnv
     from arm.tasks import TASK_NAMES, get_task
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="all", help=f"one of {', '.join(TASK_NAMES)} or 'all'")
-    parser.add_argument("--episodes", type=int, default=50)
-    parser.add_argument("--seed", type=int, default=0, help="first seed; episodes use seed+i")
+    parser = CliParser(prog="python -m arm.scripted", description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="all",
+                        help=f"one of {', '.join(TASK_NAMES)} (either case) or 'all'")
+    parser.add_argument("--episodes", type=positive_int, default=50, help="at least 1")
+    parser.add_argument("--seed", type=seed_int, default=0,
+                        help="first seed (>= 0); episodes use seed+i")
     args = parser.parse_args(argv)
     try:
         names = TASK_NAMES if args.task.lower() == "all" else (get_task(args.task).name,)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from generator.contract.files import atomic_path, atomic_write_text
+
 TITLES = {
     "ratios": "Headline: speedups, the analogues of the paper's Table I columns 11 and 8",
     "pytorch": "1. PyTorch baseline (measured, per update)",
@@ -177,7 +179,8 @@ def _plots(res: dict[str, Any], out: Path) -> list[str]:
             a.set_xticks(ticks, [str(t) for t in ticks], fontsize=7)
             a.xaxis.set_minor_formatter(NullFormatter())
         fig.tight_layout()
-        fig.savefig(out / "scaling.png", dpi=90)
+        with atomic_path(out / "scaling.png") as tmp:
+            fig.savefig(tmp, dpi=90)
         plt.close(fig)
         made.append("scaling.png")
     bars = [r for r in res["rows"] if r["unit"] == "us" and r["kind"] != "skipped"
@@ -199,7 +202,8 @@ def _plots(res: dict[str, Any], out: Path) -> list[str]:
         ax.set(xscale="log", xlabel="us per update / job (blue measured, orange projected, "
                "green ideal)")
         fig.tight_layout()
-        fig.savefig(out / "per_update.png", dpi=90)
+        with atomic_path(out / "per_update.png") as tmp:
+            fig.savefig(tmp, dpi=90)
         plt.close(fig)
         made.append("per_update.png")
     tr = res.get("training")
@@ -221,7 +225,8 @@ def _plots(res: dict[str, Any], out: Path) -> list[str]:
             a.set_ylim(bottom=0)
         ax[0].set_title("o solved, x not solved (total)", fontsize=9)
         fig.tight_layout()
-        fig.savefig(out / "training.png", dpi=90)
+        with atomic_path(out / "training.png") as tmp:
+            fig.savefig(tmp, dpi=90)
         plt.close(fig)
         made.append("training.png")
     return made
@@ -278,6 +283,6 @@ def write_report(res: dict[str, Any], out: Path) -> Path:
         if sec == "accelerator" and "per_update.png" in plots:
             lines += ["![per update](per_update.png)", ""]
     path = out / "latest.md"
-    path.write_text("\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n")
 
     return path

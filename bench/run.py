@@ -23,8 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from generator.contract.errors import CliParser, ConfigError, one_line, positive_int, seed_int
+from generator.contract.files import atomic_write_text
 from generator.contract.spec import load_spec
-from generator.hw.design import elaborate
+from generator.hw.design import elaborate, load_config
 
 from . import accel, common, scaling, software, torch_ddpg, training
 from .common import loadavg, row, skipped, stats
@@ -471,17 +473,33 @@ RUNNERS = {"pytorch": run_pytorch, "software": run_software, "accelerator": run_
            "training": run_training}
 
 
+def _seeds(text: str) -> list[int]:
+    """An argparse type: comma-separated seeds, each a whole number >= 0."""
+    try:
+        return [seed_int(x.strip()) for x in text.split(",")]
+    except argparse.ArgumentTypeError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: {err}") from None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
+    try:
+        return _main(argv)
+    except ConfigError as err:
+        print(f"error: {one_line(str(err))}", file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None = None) -> int:
+    parser = CliParser(prog="python -m bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="CI smoke run (well under 60 s)")
     parser.add_argument("--out", default="bench/results", help="output folder")
     parser.add_argument("--config", default="configs/paper.toml")
     parser.add_argument("--build-root", default="build/bench",
                         help="generated designs, simulator builds, training runs")
-    parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--inner", type=int, default=50)
-    parser.add_argument("--seeds", type=lambda s: [int(x) for x in s.split(",")])
-    parser.add_argument("--episodes", type=int, help="max training episodes per run")
+    parser.add_argument("--repeats", type=positive_int, default=15)
+    parser.add_argument("--inner", type=positive_int, default=50)
+    parser.add_argument("--seeds", type=_seeds, help="comma-separated, e.g. 0,1,2")
+    parser.add_argument("--episodes", type=positive_int, help="max training episodes per run")
     parser.add_argument("--only", help=f"comma-separated sections of: {', '.join(SECTIONS)}")
     parser.add_argument("--strict", action="store_true",
                         help="stop at the first failing section (default: record it, go on)")
@@ -491,11 +509,23 @@ def main(argv: list[str] | None = None) -> int:
     if args.report_only:
         from .report import write_report
 
-        res = json.loads((Path(args.out) / "latest.json").read_text())
+        path = Path(args.out) / "latest.json"
+        try:
+            res = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(res, dict) or "rows" not in res:
+                raise ValueError("not a benchmark result (no 'rows')")
+        except (OSError, UnicodeDecodeError, ValueError) as err:
+            raise ConfigError(f"cannot read {path}: {err}; run python -m bench first") from None
         print(f"[bench] wrote {write_report(res, Path(args.out))}")
         return 0
-    st = Settings.make(args.quick, args)
     wanted = set(args.only.split(",")) if args.only else set(SECTIONS)
+    unknown = sorted(wanted - set(SECTIONS))
+    if unknown:
+        parser.error(f"argument --only: unknown section {unknown[0]!r}; allowed: "
+                     f"{', '.join(SECTIONS)}")
+    if not args.quick:
+        load_config(args.config)  # the whole config checked before minutes of work
+    st = Settings.make(args.quick, args)
     t0 = time.perf_counter()
     res: dict[str, Any] = {"meta": machine_meta() | {
         "quick": st.quick, "argv": sys.argv[1:] if argv is None else argv,
@@ -504,7 +534,10 @@ def main(argv: list[str] | None = None) -> int:
                      for k, v in dataclasses.asdict(st).items()}},
         "rows": []}
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(f"cannot create the output folder {out}: {err}") from None
     for name in SECTIONS:
         fn = RUNNERS[name]
         if fn is None or (name not in wanted and not (name == "accelerator"
@@ -523,7 +556,7 @@ def main(argv: list[str] | None = None) -> int:
         res["meta"].setdefault("section_s", {})[name] = round(time.perf_counter() - t, 1)
         res["meta"]["total_s"] = round(time.perf_counter() - t0, 1)
         res["meta"]["load_end"] = loadavg()
-        (out / "latest.json").write_text(json.dumps(res, indent=1, default=_json) + "\n")
+        atomic_write_text(out / "latest.json", json.dumps(res, indent=1, default=_json) + "\n")
         print(f"[bench] {name} done in {time.perf_counter() - t:.1f} s", flush=True)
     from .report import write_report
 

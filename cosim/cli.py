@@ -10,18 +10,18 @@ for word. User errors print one ``error:`` line and exit with status 2.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
 
-from generator.contract.errors import ConfigError, run_cli
+from generator.contract.errors import CliParser, ConfigError, run_cli, seed_int
+from generator.contract.files import atomic_write_text, check_outputs, check_writable
 from generator.contract.golden import golden
 from generator.contract.npzio import load_job, save_outputs
 from generator.contract.random_jobs import make_job
-from generator.contract.spec import load_spec
-from generator.emit.verilog import write_design
-from generator.flow.build import describe, refresh_report
-from generator.hw.design import elaborate
+from generator.flow.build import describe, generate, refresh_report
+from generator.hw.design import load_config
 from generator.hw.manifest import load_design
 from generator.hw.stream import cycle_budget, decode_result, encode_job, status_text, stream_layout
 
@@ -30,10 +30,13 @@ from .sim import SIMULATORS, build
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    plan = load_design(args.design).plan
-    job = load_job(plan.spec, args.inputs)
     out = Path(args.out)
     waves = out.with_suffix(".vcd" if args.sim == "verilator" else ".fst") if args.waves else None
+    check_outputs([("--out", out), *([("the waveform", waves)] if waves else [])],
+                  [("--inputs", args.inputs)])
+    check_writable(out, "--out")  # before the build and the simulation, which take minutes
+    plan = load_design(args.design).plan
+    job = load_job(plan.spec, args.inputs)
     b = build(args.design, args.sim, waves=args.waves)
     (run,) = run_jobs(b, plan, [(job, False)], waves_to=waves)
     if run.result.outputs is None:
@@ -50,15 +53,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    spec = load_spec(args.config)
-    design = elaborate(spec)
-    plan = design.plan
+    spec = load_config(args.config).spec
     out = Path(args.out) if args.out else Path("hw_out") / spec.name
-    write_design(design, out)
-    print(f"generated {out} from {args.config}")
+    g = generate(spec, out)
+    design, plan = g.design, g.design.plan
+    print(f"generated {out} from {args.config} (rtl/, maxj/, manifest.json; the report: "
+          f"{', '.join(str(p) for p in g.report if p.suffix in ('.md', '.html'))})")
     for line in describe(design):
         print("  " + line)
-    print(f"building the RTL with {args.sim} (cached after the first time) ...")
+    print(f"building the RTL with {args.sim} (cached after the first time)", flush=True)
     b = build(out, args.sim)
     job = make_job(spec, seed=args.seed)
     first, again = run_jobs(b, plan, [(job, False), (job, True)])
@@ -83,8 +86,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_timeline(args: argparse.Namespace) -> int:
-    import json
-
     from .sim import play
 
     design = Path(args.design)
@@ -103,8 +104,7 @@ def _cmd_timeline(args: argparse.Namespace) -> int:
     issues = {n: [[c - t0, s, g] for c, s, g in rows] for n, rows in res["trace"].items()}
     doc = {"config_hash": plan.spec.config_hash(), "seed": args.seed, "simulator": args.sim,
            "compute": result.compute_cycles, "issues": issues}
-    (design / "timeline.json").write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n",
-                                          encoding="utf-8")
+    atomic_write_text(design / "timeline.json", json.dumps(doc, indent=1, sort_keys=True) + "\n")
     busy = sum(len(v) for v in issues.values())
     print(f"wrote {design / 'timeline.json'}: {result.compute_cycles} compute cycles, "
           f"{busy} group issues over {len(issues)} passes")
@@ -113,28 +113,32 @@ def _cmd_timeline(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m cosim", description=__doc__.splitlines()[0])
+    parser = CliParser(prog="python -m cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run one job from an npz file through the RTL")
     p.add_argument("design", help="a generated design folder (python -m generator generate)")
-    p.add_argument("--inputs", required=True, help="input npz (python -m generator inputs)")
-    p.add_argument("--out", required=True, help="output npz")
+    p.add_argument("--inputs", required=True,
+                   help="input npz (python -m generator inputs); a job made for another "
+                        "network or number format is refused")
+    p.add_argument("--out", required=True, help="output npz (never the input file)")
     p.add_argument("--sim", choices=SIMULATORS, default="verilator")
     p.add_argument("--waves", action="store_true",
                    help="also write a waveform next to --out (.vcd with Verilator, .fst with "
                         "Icarus)")
     p.set_defaults(run=_cmd_run)
-    p = sub.add_parser("demo", help="generate a design and check one job against the golden model")
+    p = sub.add_parser("demo", help="generate a design (as python -m generator generate: RTL, "
+                                    "MaxJ, manifest, report) and check one job against the "
+                                    "golden model")
     p.add_argument("config", nargs="?", default="configs/paper.toml")
     p.add_argument("--out", help="design folder (default: hw_out/<design name>)")
     p.add_argument("--sim", choices=SIMULATORS, default="verilator")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0, help="a whole number >= 0")
     p.set_defaults(run=_cmd_demo)
     p = sub.add_parser("timeline", help="record which pass is busy in which cycle of one job "
                                         "(timeline.json, the design report)")
     p.add_argument("design", help="a generated design folder (python -m generator generate)")
     p.add_argument("--sim", choices=SIMULATORS, default="verilator")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0, help="a whole number >= 0")
     p.set_defaults(run=_cmd_timeline)
     return parser
 

@@ -30,7 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
+from generator.contract.files import atomic_write_text
 from generator.contract.layout import Job
+from generator.contract.progress import heartbeat, tool_failure
 from generator.contract.spec import DesignSpec
 from generator.emit.verilog import render, write_design
 from generator.hw import stream as protocol
@@ -40,6 +42,10 @@ from generator.hw.plan import Plan
 from generator.hw.stream import STATUS_OK, JobResult, decode_result, encode_job, status_text
 
 from .sim import VERILATOR_FLAGS, _verilator_root, rtl_sources, tool_env
+
+# measured on 2 cores (docs/training.md): the paper design's harness, Verilator -O3 and C++ -O2
+HARNESS_TIME = ("the first build of a design's harness takes a few minutes on 2 cores (about "
+                "6 min for the paper design); later runs reuse it")
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD_ROOT = ROOT / "build" / "rtl"
@@ -122,13 +128,13 @@ def build_harness(design_dir: str | Path, root: Path = BUILD_ROOT) -> Path:
                "--Mdir", str(out / "obj"), "-o", str(exe),
                *[str(s) for s in sources], str(HARNESS_SOURCE)]
         log = out / "build.log"
-        with log.open("w") as fh:
+        with heartbeat(f"building the Verilator harness of {design} in {out}", HARNESS_TIME,
+                       short="building the harness"), log.open("w") as fh:
             proc = subprocess.run(cmd, stdout=fh, stderr=subprocess.STDOUT, env=_make_env(),
                                   cwd=out)
         if proc.returncode != 0 or not exe.is_file():
-            tail = log.read_text()[-3000:]
-            raise HarnessError(f"building the Verilator harness failed (see {log}):\n{tail}")
-        stamp.write_text(digest)
+            raise tool_failure(f"building the Verilator harness of {design}", log)
+        atomic_write_text(stamp, digest)
     return exe
 
 

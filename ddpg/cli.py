@@ -2,7 +2,7 @@
 
     python -m ddpg train --task A --backend fixed [--episodes 2000 --seed 0 --run-dir D]
     python -m ddpg evaluate RUN_DIR [RUN_DIR ...]
-    python -m ddpg export CHECKPOINT --out firmware/build/
+    python -m ddpg export CHECKPOINT --out firmware/build/ [--check]
 
 User errors print one ``error:`` line and exit with status 2.
 """
@@ -15,10 +15,13 @@ from dataclasses import fields
 from pathlib import Path
 
 from arm.tasks import TASK_NAMES
-from generator.contract.errors import ConfigError, run_cli
+from generator.contract.errors import CliParser, ConfigError, positive_int, run_cli, seed_int
+from generator.contract.files import atomic_write_text, check_outputs, check_writable
 
 from .backends import BACKEND_NAMES
-from .train import TrainConfig, Trainer
+from .train import LOCK, META, METRICS, STATE, TrainConfig, Trainer
+
+_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 
 
 def _parse_set(items: list[str]) -> dict[str, object]:
@@ -36,7 +39,9 @@ def _parse_set(items: list[str]) -> dict[str, object]:
             if text.lower() == "none" and name == "max_grad_norm":
                 out[name] = None
             elif isinstance(default, bool):
-                out[name] = text.lower() in ("1", "true", "yes")
+                if text.lower() not in _TRUE + _FALSE:
+                    raise ValueError
+                out[name] = text.lower() in _TRUE
             elif isinstance(default, int):
                 out[name] = int(text)
             elif isinstance(default, float) or default is None:
@@ -44,7 +49,12 @@ def _parse_set(items: list[str]) -> dict[str, object]:
             else:
                 out[name] = text
         except ValueError:
-            raise ConfigError(f"--set {item!r}: {text!r} is not a valid {name}") from None
+            kind = {bool: "true or false", int: "a whole number",
+                    float: "a number"}.get(type(default), "a number")
+            raise ConfigError(f"--set {item!r}: {text!r} is not a valid {name} ({kind})"
+                              ) from None
+    if isinstance(out.get("task"), str):
+        out["task"] = str(out["task"]).strip().upper()
     return out
 
 
@@ -60,49 +70,82 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from .evaluate import evaluate_run, table
+    from .evaluate import EVALUATION, evaluate_run, table, write_evaluation
 
-    summaries = [evaluate_run(d, starts=args.starts) for d in args.run_dirs]
+    if args.out:
+        out = Path(args.out)
+        check_writable(out, "--out")
+        check_outputs([("--out", out)], [(f"a file of {d}", Path(d) / name)
+                                         for d in args.run_dirs
+                                         for name in (META, METRICS, STATE, LOCK, EVALUATION)])
+    # everything is evaluated before anything is written
+    summaries = [evaluate_run(d, starts=args.starts, write=False) for d in args.run_dirs]
     text = table(summaries)
     print(text, end="")
     if args.out:
-        Path(args.out).write_text(text)
+        atomic_write_text(args.out, text)
+    for d, summary in zip(args.run_dirs, summaries, strict=True):
+        write_evaluation(d, summary)
     return 0
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from .export import export
+    from .export import CONTROL_ACTIONS, check_host_build, export, load_checkpoint
 
+    check_outputs([("--out", args.out)], [("the checkpoint", args.checkpoint)])
     for path in export(args.checkpoint, args.out):
         print(f"wrote {path}")
+    actions = load_checkpoint(args.checkpoint).spec.action_size
+    if actions < CONTROL_ACTIONS:
+        print(f"warning: the actor has {actions} actions; pechain_control_step and "
+              f"control_loop.c use {CONTROL_ACTIONS} (4 servos and the magnet), so only "
+              "pechain_policy_raw is usable with this design", file=sys.stderr)
+    if args.check:
+        for line in check_host_build(args.checkpoint, args.out):
+            print(line)
     return 0
 
 
+def _task(text: str) -> str:
+    return text.strip().upper()  # task letters are case-insensitive, as in arm and Gymnasium
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m ddpg", description=__doc__.splitlines()[0])
+    parser = CliParser(prog="python -m ddpg", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("train", help="train DDPG on one arm task")
-    p.add_argument("--task", choices=TASK_NAMES)
+    p.add_argument("--task", type=_task, choices=TASK_NAMES, help="A to F (either case)")
     p.add_argument("--backend", choices=BACKEND_NAMES)
-    p.add_argument("--episodes", type=int)
-    p.add_argument("--seed", type=int)
+    p.add_argument("--episodes", type=positive_int,
+                   help="train until this many episodes are done (default 2000); a resumed "
+                        "run may be given more, never fewer than it has trained")
+    p.add_argument("--seed", type=seed_int, help="a whole number >= 0 (default 0)")
     p.add_argument("--design", help="design config (default configs/paper.toml)")
-    p.add_argument("--run-dir", help="default runs/TASK-BACKEND-sSEED; an existing run resumes")
+    p.add_argument("--run-dir", help="default runs/TASK-BACKEND-sSEED; an existing run resumes "
+                                     "(with the same settings only); one process at a time")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a training setting, e.g. --set actor_lr=3e-5 (repeatable)")
+                   help="override a training setting, e.g. --set actor_lr=3e-5 or --set "
+                        "checkpoint_every=50 (repeatable; every setting and its range: "
+                        "docs/training.md)")
     p.set_defaults(run=_cmd_train)
 
     p = sub.add_parser("evaluate", help="evaluate every checkpoint of runs (Table I)")
     p.add_argument("run_dirs", nargs="+")
-    p.add_argument("--starts", type=int, default=20)
+    p.add_argument("--starts", type=positive_int, default=20,
+                   help="randomised starts per checkpoint (default 20)")
     p.add_argument("--out", help="also write the table to this markdown file")
     p.set_defaults(run=_cmd_evaluate)
 
     p = sub.add_parser("export", help="write the C policy for the robot's controller")
     p.add_argument("checkpoint")
-    p.add_argument("--out", default="firmware/build")
+    p.add_argument("--out", default="firmware/build", help="folder (default firmware/build)")
+    p.add_argument("--check", action="store_true",
+                   help="also build policy.c and control_loop.c with gcc -std=c99 -Wall "
+                        "-Wextra -pedantic -Werror against host board_* hooks "
+                        "(firmware/host_board.c) and check them bit for bit against the "
+                        "golden actor")
     p.set_defaults(run=_cmd_export)
     return parser
 

@@ -14,12 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
+from arm.tasks import TASK_NAMES
 from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_write_text
 
+from .backends import BACKENDS
 from .checkpoint import load_checkpoint, run_checkpoints
 from .policy import policy_for
-from .train import make_env, read_metrics
+from .train import META, make_env, read_metrics
 
+EVALUATION = "evaluation.json"  # written into each evaluated run directory
 EVAL_STARTS = 20
 SOLVED_RATE = 0.8
 EVAL_SEED_BASE = 1_000_000  # far from the training episodes' seeds
@@ -34,6 +38,8 @@ class CheckpointResult:
 
 def evaluate_policy(task: str, act, starts: int = EVAL_STARTS) -> tuple[float, float]:
     """Success rate and mean return of ``act(obs) -> action`` over seeded starts."""
+    if not isinstance(starts, int) or isinstance(starts, bool) or starts < 1:
+        raise ConfigError(f"the number of starts must be a whole number >= 1, got {starts!r}")
     env = make_env(task)
     wins, returns = 0, []
     for i in range(starts):
@@ -50,12 +56,33 @@ def evaluate_policy(task: str, act, starts: int = EVAL_STARTS) -> tuple[float, f
     return wins / starts, float(np.mean(returns))
 
 
-def evaluate_run(run_dir: str | Path, starts: int = EVAL_STARTS) -> dict:
-    run = Path(run_dir)
-    meta_path = run / "train.json"
+def _run_config(run: Path) -> dict:
+    meta_path = run / META
     if not meta_path.is_file():
-        raise ConfigError(f"{run} is not a training run directory (no train.json)")
-    cfg = json.loads(meta_path.read_text())["config"]
+        raise ConfigError(f"{run} is not a training run directory (no {META})")
+    try:
+        cfg = json.loads(meta_path.read_text(encoding="utf-8"))["config"]
+        task, backend, seed = cfg["task"], cfg["backend"], cfg["seed"]
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"{meta_path} is damaged ({type(err).__name__}: {err})") from None
+    if task not in TASK_NAMES or backend not in BACKENDS or not isinstance(seed, int):
+        raise ConfigError(f"{meta_path} is damaged (task {task!r}, backend {backend!r}, seed "
+                          f"{seed!r})")
+    return cfg
+
+
+def write_evaluation(run_dir: str | Path, summary: dict) -> Path:
+    """``evaluation.json`` of a run, written atomically."""
+    return atomic_write_text(Path(run_dir) / EVALUATION, json.dumps(summary, indent=2) + "\n")
+
+
+def evaluate_run(run_dir: str | Path, starts: int = EVAL_STARTS, write: bool = True) -> dict:
+    """Every checkpoint of a run from the same ``starts`` seeded starts; with ``write``, the
+    summary also goes to the run's ``evaluation.json``."""
+    run = Path(run_dir)
+    if not isinstance(starts, int) or isinstance(starts, bool) or starts < 1:
+        raise ConfigError(f"the number of starts must be a whole number >= 1, got {starts!r}")
+    cfg = _run_config(run)
     checkpoints = run_checkpoints(run)
     if not checkpoints:
         raise ConfigError(f"{run} has no checkpoints yet")
@@ -79,7 +106,8 @@ def evaluate_run(run_dir: str | Path, starts: int = EVAL_STARTS) -> dict:
         "best_checkpoint": best.episode, "best_success_rate": best.success_rate,
         "checkpoints": [r.__dict__ for r in results], "starts": starts,
     }
-    (run / "evaluation.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if write:
+        write_evaluation(run, summary)
     return summary
 
 

@@ -7,11 +7,16 @@ description of the structure, so a state file is safe to load and easy to inspec
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_open
+from generator.contract.npzio import BAD_NPZ, read_npz
+
+STRUCTURE = "__structure__"
 
 
 def _join(prefix: str, key: str) -> str:
@@ -33,6 +38,8 @@ def _flatten(obj: Any, prefix: str, out: dict[str, np.ndarray]) -> Any:
 
 
 def _unflatten(desc: dict[str, Any], arrays: dict[str, np.ndarray]) -> Any:
+    if not isinstance(desc, dict) or len(desc) != 1:
+        raise ValueError(f"bad structure entry {str(desc)[:60]!r}")
     (kind, value), = desc.items()
     if kind == "dict":
         return {k: _unflatten(v, arrays) for k, v in value.items()}
@@ -41,22 +48,38 @@ def _unflatten(desc: dict[str, Any], arrays: dict[str, np.ndarray]) -> Any:
     if kind == "tuple":
         return tuple(_unflatten(v, arrays) for v in value)
     if kind == "array":
+        if value not in arrays:
+            raise ValueError(f"the array {value!r} is missing")
         return arrays[value]
+    if kind != "value":
+        raise ValueError(f"unknown structure kind {kind!r}")
     return value
 
 
 def save_state(path: str | Path, state: dict[str, Any]) -> None:
     """Write atomically: a reader (or a resumed run) never sees half a file."""
-    p = Path(path)
     arrays: dict[str, np.ndarray] = {}
     desc = _flatten(state, "", arrays)
-    tmp = p.with_suffix(p.suffix + ".tmp")
-    with tmp.open("wb") as f:
-        np.savez(f, __structure__=np.array(json.dumps(desc)), **arrays)
-    os.replace(tmp, p)
+    with atomic_open(path, "wb") as f:
+        np.savez(f, **{STRUCTURE: np.array(json.dumps(desc))}, **arrays)
 
 
-def load_state(path: str | Path) -> dict[str, Any]:
-    with np.load(Path(path), allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    return _unflatten(json.loads(str(arrays.pop("__structure__"))), arrays)
+def load_state(path: str | Path, what: str = "state file", bad: str = BAD_NPZ
+               ) -> dict[str, Any]:
+    """The state saved by :func:`save_state`; anything else (a truncated or foreign file) is a
+    ConfigError naming the file and what is wrong with it (``bad`` formatted with ``what``,
+    ``path`` and ``reason``)."""
+    p = Path(path)
+    arrays = read_npz(p, what, bad)
+    raw = arrays.pop(STRUCTURE, None)
+    if raw is None or raw.shape != () or raw.dtype.kind != "U":
+        raise ConfigError(bad.format(what=what, path=p, reason=(
+            f"it has no '{STRUCTURE}' entry, so it was not written by pechain's training")))
+    try:
+        state = _unflatten(json.loads(str(raw)), arrays)
+        if not isinstance(state, dict):
+            raise ValueError("not a dictionary of state")
+    except (ValueError, TypeError, AttributeError) as err:
+        raise ConfigError(bad.format(what=what, path=p, reason=f"it is damaged ({err})")
+                          ) from None
+    return state

@@ -20,9 +20,10 @@ lost episodes exactly and ends with the same parameters as one that never stoppe
 from __future__ import annotations
 
 import json
+import math
 import time
 import tomllib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,16 +31,55 @@ import gymnasium as gym
 import numpy as np
 
 import arm
-from arm.env import MAGNET_ACTION
-from arm.tasks import TASK_NAMES
+from arm.env import ACTION_SIZE, MAGNET_ACTION
+from arm.tasks import TASK_NAMES, get_task
 from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_path, atomic_write_text, exclusive_lock
 from generator.contract.spec import DesignSpec, build_spec, load_spec
+from generator.hw.design import elaborate
 
 from .agent import DDPG, AgentConfig
 from .backends import check_backend, make_backend
 from .checkpoint import CHECKPOINT_DIR, save_checkpoint
 from .replay import ReplayBuffer
 from .state import load_state, save_state
+
+META = "train.json"
+METRICS = "metrics.jsonl"
+STATE = "state.npz"
+LOCK = "train.lock"  # held (fcntl) by the process training in the run directory
+
+# Every setting's allowed range: (kind, low, high, low inclusive). Counts are whole numbers,
+# rates and scales finite numbers.
+_RANGES: dict[str, tuple[str, float, float, bool]] = {
+    "episodes": ("int", 1, math.inf, True),
+    "seed": ("int", 0, math.inf, True),
+    "warmup_steps": ("int", 0, math.inf, True),
+    "demo_episodes": ("int", 0, math.inf, True),
+    "guide_start": ("float", 0.0, 1.0, True),
+    "guide_end": ("float", 0.0, 1.0, True),
+    "guide_decay_episodes": ("int", 0, math.inf, True),
+    "guide_max_steps": ("int", 0, math.inf, True),
+    "buffer_size": ("int", 1, math.inf, True),
+    "noise_start": ("float", 0.0, math.inf, True),
+    "noise_end": ("float", 0.0, math.inf, True),
+    "noise_decay_episodes": ("int", 0, math.inf, True),
+    "checkpoint_every": ("int", 1, math.inf, True),
+    "gamma": ("float", 0.0, 1.0, False),
+    "tau": ("float", 0.0, 1.0, False),
+    "actor_lr": ("float", 0.0, math.inf, False),
+    "critic_lr": ("float", 0.0, math.inf, False),
+    "max_grad_norm": ("float", 0.0, math.inf, False),
+}
+
+
+def _range_text(kind: str, lo: float, hi: float, closed: bool) -> str:
+    what = "a whole number" if kind == "int" else "a finite number"
+    if hi == math.inf:
+        return f"{what} {'>=' if closed else '>'} {lo:g}"
+    if kind == "float" and not closed and hi == 1.0:
+        return f"{what} in (0, 1)" if lo == 0 else f"{what} in ({lo:g}, 1)"
+    return f"{what} in [{lo:g}, {hi:g}]"
 
 
 @dataclass(frozen=True)
@@ -74,16 +114,32 @@ class TrainConfig:
         return AgentConfig(**{k: v for k, v in asdict(self).items() if k in names})
 
     def validate(self) -> None:
+        """A ConfigError naming the first setting outside its range (see :data:`_RANGES`)."""
         if self.task not in TASK_NAMES:
             raise ConfigError(
                 f"unknown task {self.task!r}; choose one of: {', '.join(TASK_NAMES)}"
             )
         check_backend(self.backend)
-        for name in ("episodes", "buffer_size", "checkpoint_every"):
-            if getattr(self, name) <= 0:
-                raise ConfigError(f"'{name}' must be a positive integer, got {getattr(self, name)}")
-        if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
-            raise ConfigError("'gamma' must be in (0, 1) and 'tau' in (0, 1]")
+        if not isinstance(self.design, str) or not self.design:
+            raise ConfigError(f"'design' must be a config file path, got {self.design!r}")
+        if not isinstance(self.binary_magnet, bool):
+            raise ConfigError(f"'binary_magnet' must be true or false, got {self.binary_magnet!r}")
+        for name, (kind, lo, hi, closed) in _RANGES.items():
+            value = getattr(self, name)
+            if name == "max_grad_norm" and value is None:
+                continue
+            is_int = isinstance(value, int) and not isinstance(value, bool)
+            ok = is_int if kind == "int" else (is_int or isinstance(value, float))
+            if ok:
+                ok = math.isfinite(value) and (lo <= value if closed else lo < value) and \
+                    value <= hi and not (name == "gamma" and value == 1.0)
+            if not ok:
+                allowed = _range_text(kind, lo, hi, closed)
+                if name == "tau":
+                    allowed = "a finite number in (0, 1]"
+                if name == "max_grad_norm":
+                    allowed += " or none"
+                raise ConfigError(f"'{name}' must be {allowed}, got {value!r}")
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -99,22 +155,33 @@ def make_env(task: str, **kwargs: Any) -> gym.Env:
 def _read_design(path: str) -> tuple[str, DesignSpec]:
     """The design config's text (recorded in the run) and its spec (:func:`load_spec`)."""
     p = Path(path)
+    spec = load_spec(p)  # (its messages: not found, a directory, not UTF-8, malformed TOML)
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise ConfigError(f"cannot read design config {p}: {err}") from None
-    return text, load_spec(p)
+    return text, spec
 
 
 class Trainer:
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, design_text: str | None = None):
+        if isinstance(cfg.task, str):  # task letters are case-insensitive, as in arm
+            try:
+                cfg = replace(cfg, task=get_task(cfg.task).name)
+            except ValueError:
+                pass  # validate() names the allowed tasks
         cfg.validate()
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         if design_text is None:
             design_text, self.spec = _read_design(cfg.design)
         else:
-            self.spec = build_spec(tomllib.loads(design_text), source=cfg.design)
+            try:
+                raw = tomllib.loads(design_text)
+            except tomllib.TOMLDecodeError as err:
+                raise ConfigError(f"{cfg.design}: malformed TOML: {err}") from None
+            self.spec = build_spec(raw, source=cfg.design)
+        elaborate(self.spec)  # the hardware rules too, as for every config
         self.design_text = design_text
         self.env = make_env(cfg.task)
         obs_size = self.env.observation_space.shape[0]
@@ -122,6 +189,11 @@ class Trainer:
             raise ConfigError(
                 f"design {cfg.design} has state_size {self.spec.state_size} but the arm's "
                 f"observation has {obs_size} values"
+            )
+        if self.spec.action_size != ACTION_SIZE:
+            raise ConfigError(
+                f"design {cfg.design} has action_size {self.spec.action_size} but the arm "
+                f"takes {ACTION_SIZE} actions"
             )
         self.backend = make_backend(cfg.backend, self.spec)
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 1]))
@@ -141,31 +213,59 @@ class Trainer:
         return {"config": asdict(self.cfg), "design_toml": self.design_text}
 
     def prepare(self) -> None:
-        """Create the run directory, or resume it if it holds this very run."""
-        meta_path = self.run_dir / "train.json"
+        """Create the run directory, or resume it if it holds this very run.
+
+        Everything is checked before anything is written: a damaged ``train.json``,
+        ``state.npz`` or ``metrics.jsonl``, settings that disagree with the saved run, or
+        fewer ``--episodes`` than the run has already trained are ConfigErrors that leave the
+        directory as it was. A missing ``checkpoints/`` is created again."""
+        run = self.run_dir
+        if run.exists() and not run.is_dir():
+            raise ConfigError(f"--run-dir {run} exists and is not a directory")
+        meta_path = run / META
         if meta_path.exists():
-            old = json.loads(meta_path.read_text())
+            old = self._read_meta(meta_path)
             same = {k: v for k, v in old["config"].items() if k != "episodes"}
             new = {k: v for k, v in asdict(self.cfg).items() if k != "episodes"}
             if same != new or old["design_toml"] != self.design_text:
-                diff = sorted(k for k in new if same.get(k) != new[k]) or ["design"]
+                diff = sorted(k for k in set(new) | set(same) if same.get(k) != new.get(k))
+                told = ", ".join(f"{k}: saved {same.get(k)!r}, given {new.get(k)!r}"
+                                 for k in diff) or "the design config's text"
                 raise ConfigError(
-                    f"{self.run_dir} holds a different run (differs in: {', '.join(diff)}); "
-                    "choose another --run-dir"
+                    f"{run} holds a different run (differs in: {', '.join(diff) or 'design'}; "
+                    f"{told}); resume it with its own settings or choose another --run-dir"
                 )
-            if (self.run_dir / "state.npz").exists():
+            if (run / STATE).exists():
                 self._resume()
             else:
                 self._truncate_metrics(0)
-        else:
-            (self.run_dir / CHECKPOINT_DIR).mkdir(parents=True, exist_ok=True)
-        meta_path.write_text(json.dumps(self._meta(), indent=2) + "\n")
+        elif (run / STATE).exists():
+            raise ConfigError(f"{run} holds {STATE} but no {META} (the record of the run's "
+                              f"settings); restore {META} or choose another --run-dir")
+        try:
+            (run / CHECKPOINT_DIR).mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ConfigError(f"cannot create {run / CHECKPOINT_DIR}: {err}") from None
+        atomic_write_text(meta_path, json.dumps(self._meta(), indent=2) + "\n")
+
+    def _read_meta(self, path: Path) -> dict[str, Any]:
+        damaged = ("; it records the run's settings: restore it or choose another "
+                   "--run-dir")
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as err:
+            raise ConfigError(f"{path} is damaged ({err}){damaged}") from None
+        if not isinstance(old, dict) or not isinstance(old.get("config"), dict) or \
+                not isinstance(old.get("design_toml"), str):
+            raise ConfigError(f"{path} is damaged (no 'config' table and 'design_toml' "
+                              f"text){damaged}")
+        return old
 
     def _rng_state(self, rng: np.random.Generator) -> str:
         return json.dumps(rng.bit_generator.state)
 
     def _save(self) -> None:
-        save_state(self.run_dir / "state.npz", {
+        save_state(self.run_dir / STATE, {
             "agent": self.agent.state(),
             "buffer": self.buffer.state(),
             "noise_rng": self._rng_state(self.noise_rng),
@@ -175,22 +275,70 @@ class Trainer:
         })
 
     def _resume(self) -> None:
-        st = load_state(self.run_dir / "state.npz")
-        self.agent.load_state(st["agent"])
-        self.buffer.load_state(st["buffer"])
-        self.noise_rng.bit_generator.state = json.loads(st["noise_rng"])
-        self.sample_rng.bit_generator.state = json.loads(st["sample_rng"])
-        self.episode, self.steps, self.updates = st["episode"], st["steps"], st["updates"]
-        self.elapsed = st["elapsed"]
-        self._truncate_metrics(self.episode)
+        path = self.run_dir / STATE
+        st = load_state(path, "resume state")
+        try:
+            episode, steps, updates = (int(st[k]) for k in ("episode", "steps", "updates"))
+            elapsed = float(st["elapsed"])
+            noise = json.loads(st["noise_rng"])
+            sample = json.loads(st["sample_rng"])
+            if episode < 0:
+                raise ValueError(f"episode {episode}")
+            if episode > self.cfg.episodes:
+                raise ConfigError(
+                    f"{self.run_dir} has already trained {episode} episodes; --episodes "
+                    f"{self.cfg.episodes} is fewer: give --episodes {episode} or more, or "
+                    "choose another --run-dir")
+            nets = ("actor", "critic", "actor_t", "critic_t")
+            fresh = self.agent.state()
+            if any(_shapes(st["agent"][k]) != _shapes(fresh[k]) for k in nets):
+                raise ValueError("its networks do not have this design's shapes")
+            buf, cap = st["buffer"], self.buffer.capacity
+            n = len(buf["r"])
+            if n > cap or any(len(buf[k]) != n for k in ("s", "a", "s2", "done")) or \
+                    buf["s"].shape[1:] != self.buffer.s.shape[1:] or \
+                    buf["a"].shape[1:] != self.buffer.a.shape[1:]:
+                raise ValueError(f"its replay buffer does not fit this run's ({cap} rows)")
+            self.agent.load_state(st["agent"])
+            self.buffer.load_state(buf)
+            self.noise_rng.bit_generator.state = noise
+            self.sample_rng.bit_generator.state = sample
+        except ConfigError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as err:
+            raise ConfigError(f"resume state {path} is damaged or from another design "
+                              f"({type(err).__name__}: {err}); remove it to start the run "
+                              "again, or choose another --run-dir") from None
+        self._truncate_metrics(episode, check=True)  # the last step: it rewrites the file
+        self.episode, self.steps, self.updates = episode, steps, updates
+        self.elapsed = elapsed
 
-    def _truncate_metrics(self, episodes: int) -> None:
-        path = self.run_dir / "metrics.jsonl"
+    def _truncate_metrics(self, episodes: int, check: bool = False) -> None:
+        """Keep the metrics of the first ``episodes`` episodes (a resumed run replays the
+        rest). With ``check``, those rows must all be there, in order; a last line cut off
+        by a kill is dropped."""
+        path = self.run_dir / METRICS
         if not path.exists():
+            if check and episodes:
+                raise ConfigError(f"{path} is missing, but {STATE} is after episode "
+                                  f"{episodes}; restore it or choose another --run-dir")
             return
-        keep = [line for line in path.read_text().splitlines()
-                if line and json.loads(line)["episode"] < episodes]
-        path.write_text("".join(line + "\n" for line in keep))
+        keep = []
+        for number, line in _metric_lines(path):
+            if number < 0:  # a last line cut off by a kill: that episode is replayed
+                continue
+            row = _metric_row(path, number, line)
+            if row["episode"] < episodes:
+                if check and row["episode"] != len(keep):
+                    raise ConfigError(
+                        f"{path} line {number}: episode {row['episode']}, expected "
+                        f"{len(keep)} (rows out of order or duplicated: another process may "
+                        "have written it); restore it or choose another --run-dir")
+                keep.append(line)
+        if check and len(keep) != episodes:
+            raise ConfigError(f"{path} holds {len(keep)} of the {episodes} episodes "
+                              f"{STATE} has trained; restore it or choose another --run-dir")
+        atomic_write_text(path, "".join(line + "\n" for line in keep))
 
     def save_checkpoint(self) -> Path:
         return save_checkpoint(self.run_dir, self.episode, self.agent.actor, self.design_text,
@@ -304,11 +452,24 @@ class Trainer:
                     break
 
     def train(self, progress: bool = True) -> None:
+        """Train (or resume) to ``cfg.episodes`` in the run directory, which is locked for the
+        whole time: a second process gets a ConfigError."""
+        try:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ConfigError(f"cannot create the run directory {self.run_dir}: {err}") from None
+        with exclusive_lock(self.run_dir / LOCK, f"run directory {self.run_dir}"):
+            self._train(progress)
+
+    def _train(self, progress: bool) -> None:
         self._t0 = time.perf_counter()
         self.prepare()
         if self.episode == 0 and self.buffer.size == 0:
             self.add_demonstrations()
-        metrics = (self.run_dir / "metrics.jsonl").open("a")
+        try:
+            metrics = (self.run_dir / METRICS).open("a", encoding="utf-8")
+        except OSError as err:
+            raise ConfigError(f"cannot write {self.run_dir / METRICS}: {err}") from None
         bar = None
         if progress:
             from tqdm import tqdm
@@ -329,9 +490,9 @@ class Trainer:
                     bar.set_postfix(ret=f"{row['return']:.1f}", succ=f"{rate:.2f}",
                                     ups=row["updates_per_s"] or 0)
                 if self.episode % self.cfg.checkpoint_every == 0:
-                    self.save_checkpoint()
+                    self.save_checkpoint()  # (checkpoints/ is created again if removed)
                     self._save()
-            if not (self.run_dir / "state.npz").exists() or self.episode % \
+            if not (self.run_dir / STATE).exists() or self.episode % \
                     self.cfg.checkpoint_every:
                 self._save()
         finally:
@@ -341,9 +502,59 @@ class Trainer:
         plot_learning_curve(self.run_dir)
 
 
+def _shapes(tree: Any) -> Any:
+    """The structure of nested state with every array replaced by its shape and dtype kind."""
+    if isinstance(tree, dict):
+        return {k: _shapes(v) for k, v in tree.items()}
+    if isinstance(tree, list | tuple):
+        return [_shapes(v) for v in tree]
+    if isinstance(tree, np.ndarray):
+        return ("array", tree.shape, tree.dtype.kind)
+    return type(tree).__name__
+
+
+def _metric_lines(path: Path) -> list[tuple[int, str]]:
+    """(line number, text) of every non-empty line of a metrics file; a last line without
+    its newline that is not valid JSON (cut off by a kill) gets the number -1."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"cannot read {path}: {err}") from None
+    lines = text.split("\n")
+    out = []
+    for i, line in enumerate(lines):
+        if not line.strip():
+            continue
+        cut = i == len(lines) - 1  # no newline after it
+        if cut:
+            try:
+                json.loads(line)
+            except ValueError:
+                out.append((-1, line))
+                continue
+        out.append((i + 1, line))
+    return out
+
+
+def _metric_row(path: Path, number: int, line: str) -> dict[str, Any]:
+    try:
+        row = json.loads(line)
+    except ValueError:
+        row = None
+    if not isinstance(row, dict) or not isinstance(row.get("episode"), int) or \
+            row["episode"] < 0:
+        raise ConfigError(f"{path} line {number} is not a metrics row (a JSON object with "
+                          "an 'episode' number); the file is damaged")
+    return row
+
+
 def read_metrics(run_dir: str | Path) -> list[dict[str, Any]]:
-    path = Path(run_dir) / "metrics.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines() if line]
+    """The metrics rows of a run (a last line cut off by a kill is left out); a damaged file
+    is a ConfigError naming the line."""
+    path = Path(run_dir) / METRICS
+    if not path.exists():
+        return []
+    return [_metric_row(path, n, line) for n, line in _metric_lines(path) if n >= 0]
 
 
 def plot_learning_curve(run_dir: str | Path) -> Path:
@@ -373,6 +584,7 @@ def plot_learning_curve(run_dir: str | Path) -> Path:
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(Path(run_dir).name)
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
     return out

@@ -14,20 +14,30 @@ from pathlib import Path
 import numpy as np
 
 from generator import __version__
-from generator.contract.errors import ConfigError, run_cli
+from generator.contract.errors import (
+    CliParser,
+    ConfigError,
+    positive_float,
+    positive_int,
+    run_cli,
+    seed_int,
+)
+from generator.contract.files import check_outputs
 from generator.contract.golden import golden, reference
 from generator.contract.npzio import load_job, save_job, save_outputs
+from generator.contract.progress import heartbeat
 from generator.contract.random_jobs import make_job
-from generator.contract.spec import load_spec
 from generator.flow import synth
-from generator.flow.build import BACKENDS, describe, generate, refresh_report
+from generator.flow.build import BACKENDS, GENERATE_HELP, describe, generate, refresh_report
 from generator.hw.autok import describe_choice
-from generator.hw.manifest import load_design
+from generator.hw.design import load_config
+from generator.hw.manifest import load_design, rtl_files
 
 
 def _cmd_inputs(args: argparse.Namespace) -> int:
-    spec = load_spec(args.config)
-    save_job(args.out, make_job(spec, args.seed, full_range=args.full_range))
+    check_outputs([("--out", args.out)], [("the config", args.config)])
+    spec = load_config(args.config).spec
+    save_job(args.out, make_job(spec, args.seed, full_range=args.full_range), spec)
     print(
         f"wrote {args.out} ({'full-range' if args.full_range else 'realistic'}, seed {args.seed})"
     )
@@ -35,7 +45,9 @@ def _cmd_inputs(args: argparse.Namespace) -> int:
 
 
 def _cmd_golden(args: argparse.Namespace) -> int:
-    spec = load_spec(args.config)
+    check_outputs([("--out", args.out)],
+                  [("--inputs", args.inputs), ("the config", args.config)])
+    spec = load_config(args.config).spec
     job = load_job(spec, args.inputs)
     save_outputs(args.out, golden(spec, job))
     print(f"wrote {args.out}")
@@ -43,7 +55,7 @@ def _cmd_golden(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    spec = load_spec(args.config)
+    spec = load_config(args.config).spec
     n = spec.numeric
     job = make_job(spec, seed=args.seed)
     start = time.perf_counter()
@@ -67,20 +79,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
-    return value
-
-
 def _cmd_generate(args: argparse.Namespace) -> int:
     if args.backend not in BACKENDS:
         raise ConfigError(f"unknown backend {args.backend!r}; allowed: {', '.join(BACKENDS)}")
-    spec = load_spec(args.config)
+    spec = load_config(args.config).spec
     out = Path(args.out) if args.out else Path("hw_out") / spec.name
     g = generate(spec, out, args.backend)
     print(f"wrote {len(g.rtl)} RTL files, rtl/files.f and manifest.json to {out}")
@@ -96,6 +98,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 def _cmd_synth(args: argparse.Namespace) -> int:
     design = Path(args.design)
     elaborated = load_design(design)
+    rtl_files(design)  # every RTL file there, before Yosys runs
     targets = args.target or ["xc7"]
     for t in targets:
         if t not in synth.TARGETS:
@@ -104,9 +107,10 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     exe = synth.resolve_yosys(args.yosys)
     for t in targets:
         how = " per module" if args.per_module else ""
-        print(f"yosys {t} ({exe}): {synth.TARGETS[t][0]}{how} ...", flush=True)
-        res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys,
-                              per_module=args.per_module, jobs=args.jobs)
+        with heartbeat(f"synthesising {design} for {t} with yosys ({exe}): "
+                       f"{synth.TARGETS[t][0]}{how}", SYNTH_TIME, short=f"synthesising {t}"):
+            res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys,
+                                  per_module=args.per_module, jobs=args.jobs)
         print(f"  {res['dsp']:g} DSP ({res['dsp_unit']}), {res['lut']} LUT ({res['lut_unit']}), "
               f"{res['ff']} FF, {res['bram']:g} BRAM ({res['bram_unit']}); "
               f"{res['seconds']:.0f} s; stat -json in {design / 'synth' / t / 'stat.json'}")
@@ -116,8 +120,13 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+# how long synthesis takes, as measured (docs/hardware-report.md)
+SYNTH_TIME = ("small designs take minutes; the paper design took about 17 min for xc7 and "
+              "well over half an hour for cyclonev, per module on 2 cores")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CliParser(
         prog="python -m generator", description=__doc__.splitlines()[0]
     )
     parser.add_argument("--version", action="version", version=f"pechain {__version__}")
@@ -125,25 +134,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("inputs", help="write a random valid input set (npz)")
     p.add_argument("config")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0, help="a whole number >= 0")
     p.add_argument("--full-range", action="store_true", help="raw values over the whole range")
     p.add_argument("--out", required=True)
     p.set_defaults(run=_cmd_inputs)
 
     p = sub.add_parser("golden", help="run the golden model on an input npz")
     p.add_argument("config")
-    p.add_argument("--inputs", required=True)
-    p.add_argument("--out", required=True)
+    p.add_argument("--inputs", required=True,
+                   help="input npz (python -m generator inputs); a job made for another "
+                        "network or number format is refused")
+    p.add_argument("--out", required=True, help="output npz (never one of the inputs)")
     p.set_defaults(run=_cmd_golden)
 
     p = sub.add_parser("demo", help="run the golden model on one job and summarise")
     p.add_argument("config", nargs="?", default="configs/paper.toml")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0, help="a whole number >= 0")
     p.set_defaults(run=_cmd_demo)
 
-    p = sub.add_parser("generate", help="emit the RTL of a design (rtl/, manifest.json)")
+    p = sub.add_parser("generate", help="emit the RTL of a design (rtl/, manifest.json)",
+                       description=GENERATE_HELP)
     p.add_argument("config", nargs="?", default="configs/paper.toml")
-    p.add_argument("--out", help="output folder (default: hw_out/<design name>)")
+    p.add_argument("--out", help="output folder (default: hw_out/<design name>); a folder of "
+                                 "another design loses that design's RTL and MaxJ files, a "
+                                 "non-empty folder that is not a design folder is refused")
     p.add_argument("--backend", default="both",
                    help="verilog, maxj (a MaxCompiler kernel + MAX4 manager in maxj/, never "
                         "compiled here) or both (default); rtl/ and the manifest are always "
@@ -153,12 +167,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("design", help="a generated design folder (python -m generator generate)")
     p.add_argument("--target", action="append",
                    help=f"one of {', '.join(synth.TARGETS)}; repeat for several (default xc7)")
-    p.add_argument("--timeout", type=float, default=None, help="seconds per Yosys run")
+    p.add_argument("--timeout", type=positive_float, default=None,
+                   help="seconds per Yosys run")
     p.add_argument("--per-module", action="store_true",
                    help="synthesise each module the top instantiates on its own (out of "
                         "context) and add them up: memory bounded by the largest module, "
                         "runs in parallel, no optimisation across those module boundaries")
-    p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1,
                    help="parallel Yosys runs with --per-module (default: the CPU count)")
     p.add_argument("--yosys", default="yowasp",
                    help="yowasp (default: the PyPI WebAssembly build, at most 4 GiB of memory) "

@@ -9,7 +9,7 @@ import pytest
 from conftest import PAPER, assert_cli_error, run_python
 
 from generator.contract.golden import golden
-from generator.contract.npzio import load_job, load_outputs
+from generator.contract.npzio import META_KEYS, load_job, load_outputs
 from generator.contract.random_jobs import make_job
 from generator.contract.spec import load_spec
 
@@ -26,8 +26,9 @@ def test_inputs_golden_round_trip(tmp_path, full_range):
     assert run("inputs", str(PAPER), "--seed", "7", *flags, "--out", str(inp)).returncode == 0
     proc = run("golden", str(PAPER), "--inputs", str(inp), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
-    with np.load(inp) as data:
-        assert all(data[k].dtype == np.int32 for k in data.files)
+    with np.load(inp) as data:  # int32 arrays, and the design the job was made for
+        assert all(data[k].dtype == np.int32 for k in data.files if k not in META_KEYS)
+        assert str(data["__config_hash__"]) == spec.config_hash()
     expected = golden(spec, make_job(spec, 7, full_range=full_range))
     got = load_outputs(spec, out)
     assert list(got) == list(expected)
@@ -74,6 +75,10 @@ def test_out_of_range_values_rejected(tmp_path):
     inp = tmp_path / "in.npz"
     assert run("inputs", str(PAPER), "--full-range", "--out", str(inp)).returncode == 0
     proc = run("golden", str(cfg), "--inputs", str(inp), "--out", str(tmp_path / "o.npz"))
+    assert_cli_error(proc, "was made for design 'paper'")  # it says which design it is for
+    # without that record (a file from another tool) the values themselves are checked
+    _tamper(inp, inp, lambda a: [a.pop(k) for k in META_KEYS])
+    proc = run("golden", str(cfg), "--inputs", str(inp), "--out", str(tmp_path / "o.npz"))
     assert proc.returncode == 2
     assert "outside the 16-bit raw range" in proc.stderr
 
@@ -90,7 +95,7 @@ def test_bad_arguments_exit_2():
     assert run("golden", str(PAPER)).returncode == 2
     assert run("frobnicate").returncode == 2
     proc = run("inputs", str(PAPER), "--seed", "x", "--out", "o.npz")
-    assert proc.returncode == 2 and "invalid int value" in proc.stderr
+    assert proc.returncode == 2 and "'x' is not a whole number >= 0" in proc.stderr
 
 
 def test_unwritable_output(tmp_path):

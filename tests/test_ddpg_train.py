@@ -147,8 +147,9 @@ def test_exported_c_policy_drives_the_arm_like_python(tmp_path):
     [
         (["--task", "Z"], "invalid choice: 'Z'"),
         (["--backend", "gpu"], "invalid choice: 'gpu'"),
-        (["--episodes", "0"], "'episodes' must be a positive integer"),
-        (["--design", "nope.toml"], "cannot read design config"),
+        (["--episodes", "0"], "argument --episodes: '0' is not a whole number >= 1"),
+        (["--set", "episodes=0"], "'episodes' must be a whole number >= 1"),
+        (["--design", "nope.toml"], "config file not found: nope.toml"),
         (["--set", "colour=red"], "expected NAME=VALUE with NAME one of: task, backend"),
         (["--set", "actor_lr=fast"], "'fast' is not a valid actor_lr"),
     ],

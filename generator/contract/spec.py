@@ -15,7 +15,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError
+from .errors import ConfigError, one_line
+from .files import NAME_RULE, is_name
 
 ROUNDING_MODES = ("floor", "nearest")
 MAX_WIDTH = 32  # raw values travel as int32 words in npz files and on the stream
@@ -104,6 +105,14 @@ class DesignSpec:
     numeric: NumericSpec
     hardware: HardwareSpec = field(default_factory=HardwareSpec)
 
+    def __post_init__(self) -> None:
+        # the name becomes paths (hw_out/<name>, build caches), module and class names and
+        # comments of every generated file: however a spec is made (a config, a manifest,
+        # dataclasses.replace), it is identifier-like
+        if not is_name(self.name):
+            raise ConfigError(f"'name' = {self.name!r} is not a valid design name; allowed: "
+                              f"{NAME_RULE}")
+
     @property
     def actor_sizes(self) -> tuple[int, ...]:
         """Layer widths from input to output: (S, h1, ..., A)."""
@@ -147,7 +156,7 @@ class DesignSpec:
 
 # section -> key -> (kind, default); default None means required.
 _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
-    "": {"name": ("str", None)},
+    "": {"name": ("name", None)},
     "network": {
         "state_size": ("posint", None),
         "action_size": ("posint", None),
@@ -185,6 +194,11 @@ def _check_kind(section: str, key: str, kind: str, value: Any) -> Any:
         if not isinstance(value, str) or not value:
             raise ConfigError(f"'{where}' must be a non-empty string, got {value!r}")
         return value
+    if kind == "name":
+        if not is_name(value):
+            raise ConfigError(f"'{where}' = {value!r} is not a valid design name; allowed: "
+                              f"{NAME_RULE}")
+        return value
     if kind == "posint":
         if not is_int or value <= 0:
             raise ConfigError(f"'{where}' must be a positive integer, got {value!r}")
@@ -218,6 +232,9 @@ def _check_kind(section: str, key: str, kind: str, value: Any) -> Any:
                 f"'{where}' must be a table of pass name = positive integer, got {value!r}"
             )
         for name, v in value.items():
+            if not is_name(name):
+                raise ConfigError(f"'{where}' has the key {name!r}, which is not a pass name "
+                                  "(passes are named like critic_fwd1, actor_bwd2)")
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 raise ConfigError(f"'{where}.{name}' must be a positive integer (a K), got {v!r}")
         return tuple(sorted(value.items()))
@@ -233,7 +250,8 @@ def _read_section(raw: dict[str, Any], section: str) -> dict[str, Any]:
     unknown = sorted(set(table) - own_keys)
     if unknown:
         allowed = ", ".join(sorted(own_keys))
-        raise ConfigError(f"unknown key '{_where(section, unknown[0])}'; allowed here: {allowed}")
+        raise ConfigError(
+            f"unknown key '{one_line(_where(section, unknown[0]))}'; allowed here: {allowed}")
     out: dict[str, Any] = {}
     for key, (kind, default) in schema.items():
         if key not in table:
@@ -395,8 +413,11 @@ def load_spec(path: str | Path) -> DesignSpec:
         raise ConfigError(f"config file not found: {p}") from None
     except IsADirectoryError:
         raise ConfigError(f"config path is a directory, not a TOML file: {p}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ConfigError(f"cannot read config file {p}: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"cannot read config file {p}: it is not UTF-8 text ({err.reason} "
+                          f"at byte {err.start}); a config is a TOML text file") from None
+    except OSError as err:
+        raise ConfigError(f"cannot read config file {p}: {err.strerror or err}") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

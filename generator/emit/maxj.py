@@ -23,7 +23,7 @@ from typing import Any
 import jinja2
 
 from generator import __version__
-from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_write_text
 from generator.contract.layout import param_shapes
 from generator.contract.numerics import quantize_scalar, tanh_table
 from generator.hw.cycles import compute_cycles
@@ -125,29 +125,29 @@ def _environment() -> jinja2.Environment:
     return template_environment(TEMPLATES)
 
 
+_FILES = (("Kernel", "kernel.maxj.j2"), ("Manager", "manager.maxj.j2"))
+
+
+def maxj_files(design_name: str) -> list[str]:
+    """The files (relative to ``maxj/``) :func:`render_maxj` writes for a design's name."""
+    cls = class_prefix(design_name)
+    return [f"src/{PACKAGE}/{cls}{stem}.maxj" for stem, _ in _FILES]
+
+
 def render_maxj(plan: Plan) -> dict[str, str]:
     """File name (relative to ``maxj/``) -> text."""
     ctx = context(plan)
     env = _environment()
     cls = ctx["cls"]
     out = {}
-    for stem, template in ((f"{cls}Kernel", "kernel.maxj.j2"),
-                           (f"{cls}Manager", "manager.maxj.j2")):
-        name = f"src/{PACKAGE}/{stem}.maxj"
-        out[name] = env.get_template(template).render(file_name=f"{stem}.maxj",
+    for name, (stem, template) in zip(maxj_files(plan.spec.name), _FILES, strict=True):
+        out[name] = env.get_template(template).render(file_name=f"{cls}{stem}.maxj",
                                                       template=template, **ctx)
     return out
 
 
 def write_maxj(plan: Plan, out: str | Path) -> list[Path]:
+    """Write the MaxJ files under ``out`` (each atomically: never half a file)."""
     out_dir = Path(out)
-    written = []
-    try:
-        for name, text in render_maxj(plan).items():
-            path = out_dir / name
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text, encoding="utf-8")
-            written.append(path)
-    except OSError as err:
-        raise ConfigError(f"cannot write the MaxJ files to {out_dir}: {err}") from None
-    return written
+    return [atomic_write_text(out_dir / name, text)
+            for name, text in render_maxj(plan).items()]

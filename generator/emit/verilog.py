@@ -19,6 +19,7 @@ import jinja2
 from generator import __version__
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_write_text
 from generator.contract.layout import GRAD, param_shapes, parse_key
 from generator.hw import postops
 from generator.hw.cycles import cycle_report
@@ -434,7 +435,8 @@ def _status_localparams(indent: int = 21, width: int = 100) -> str:
 
 
 def write_design(design: Design, out: str | Path) -> list[Path]:
-    """Write ``out/rtl/*.sv``, ``out/rtl/files.f`` and ``out/manifest.json``."""
+    """Write ``out/rtl/*.sv``, ``out/rtl/files.f`` and ``out/manifest.json``, every file
+    atomically (a reader never sees half a file; a failure leaves the old file)."""
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"output path exists and is not a directory: {out_dir}")
@@ -442,17 +444,11 @@ def write_design(design: Design, out: str | Path) -> list[Path]:
     rtl = out_dir / "rtl"
     try:
         rtl.mkdir(parents=True, exist_ok=True)
-        written = []
-        for name, text in files.items():
-            path = rtl / name
-            path.write_text(text, encoding="utf-8")
-            written.append(path)
-        order = list(files)  # dependency order: leaf modules first, the top last
-        (rtl / "files.f").write_text("".join(f"{name}\n" for name in order), encoding="utf-8")
-        doc = manifest(design, [f"rtl/{name}" for name in order])
-        (out_dir / MANIFEST).write_text(
-            json.dumps(doc, indent=2, sort_keys=True) + "\n", encoding="utf-8"
-        )
     except OSError as err:
         raise ConfigError(f"cannot write the design to {out_dir}: {err}") from None
+    written = [atomic_write_text(rtl / name, text) for name, text in files.items()]
+    order = list(files)  # dependency order: leaf modules first, the top last
+    atomic_write_text(rtl / "files.f", "".join(f"{name}\n" for name in order))
+    doc = manifest(design, [f"rtl/{name}" for name in order])
+    atomic_write_text(out_dir / MANIFEST, json.dumps(doc, indent=2, sort_keys=True) + "\n")
     return written

@@ -8,8 +8,9 @@ manifest, report, cosimulation -- takes the :class:`Design` instead of redoing e
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
-from generator.contract.spec import DesignSpec
+from generator.contract.spec import DesignSpec, load_spec
 
 from .autok import Choice, choose_k, with_k
 from .plan import Plan, build_plan
@@ -32,3 +33,12 @@ def elaborate(spec: DesignSpec) -> Design:
         choice = choose_k(spec)
         spec = with_k(spec, choice.k)
     return Design(spec, build_plan(spec), choice)
+
+
+def load_config(path: str | Path) -> Design:
+    """A design config read and validated completely, once: the spec's own rules
+    (:func:`generator.contract.spec.load_spec`) and the hardware's (``k_pass`` names and
+    limits, the device, the DSP budget, batch >= 2), by elaborating it. Every command that
+    takes a config goes through here, so ``inputs``, ``golden`` and ``generate`` agree on
+    what is valid."""
+    return elaborate(load_spec(path))

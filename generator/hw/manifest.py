@@ -4,6 +4,7 @@ and the only way from a design folder back to a :class:`~generator.hw.design.Des
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,8 @@ from .devices import estimates
 from .stream import Status
 
 MANIFEST = "manifest.json"
+FILE_LIST = "rtl/files.f"
+_REGENERATE = "regenerate it with 'python -m generator generate CONFIG --out DIR'"
 
 
 def manifest(design: Design, files: list[str]) -> dict[str, Any]:
@@ -113,3 +116,30 @@ def load_design(design_dir: str | Path) -> Design:
     """The design a folder was generated from, elaborated again from its manifest's spec."""
     path = Path(design_dir) / MANIFEST
     return elaborate(spec_from_dict(read_manifest(design_dir)["spec"], source=str(path)))
+
+
+def rtl_files(design_dir: str | Path) -> list[Path]:
+    """The RTL files of a generated design folder, in ``rtl/files.f`` order (leaf modules
+    first), each checked to be a file of the folder's ``rtl/`` that is there; anything else is
+    a ConfigError naming the file and how to regenerate the design."""
+    folder = Path(design_dir)
+    rtl, listing = folder / "rtl", folder / FILE_LIST
+    if not listing.is_file():
+        raise ConfigError(
+            f"{folder} is not a generated design (no {FILE_LIST}); "
+            "run 'python -m generator generate CONFIG --out DIR' first"
+        )
+    try:
+        names = [line.strip() for line in listing.read_text(encoding="utf-8").splitlines()
+                 if line.strip()]
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"cannot read {listing}: {err}; {_REGENERATE}") from None
+    if not names:
+        raise ConfigError(f"{listing} lists no RTL files; {_REGENERATE}")
+    for name in names:
+        if not re.fullmatch(r"[A-Za-z0-9_]+\.s?v", name):
+            raise ConfigError(f"{listing} lists {name!r}, which is not an RTL file of the "
+                              f"design folder; {_REGENERATE}")
+        if not (rtl / name).is_file():
+            raise ConfigError(f"{rtl / name} is missing (listed in {FILE_LIST}); {_REGENERATE}")
+    return [rtl / name for name in names]
