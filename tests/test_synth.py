@@ -176,3 +176,25 @@ def test_cli_errors_exit_2(tmp_path, args, message):
     proc = _run(*[a.format(d=design, tmp=tmp_path) for a in args])
     assert_cli_error(proc, message)
 
+
+
+def test_a_device_fits_only_when_every_resource_is_known_and_within_capacity():
+    from generator.flow.resources import fit, fits, needs
+    from generator.hw.devices import DEVICES
+
+    xc7 = DEVICES["xc7vx690t"]
+    assert fit(xc7, {"dsp": 3600, "lut": 433_200, "ff": 866_400, "bram": 1470})["verdict"] == "fits"
+    over = fit(xc7, {"dsp": 3732, "lut": 596_483, "ff": 584_642, "bram": 0})
+    assert over["over"] == ["dsp", "lut"] and over["verdict"].startswith("does NOT fit")
+    # DSPs alone within capacity is not a fit
+    dsp_only = fit(xc7, {"dsp": 100, "lut": None, "ff": None, "bram": None})
+    assert dsp_only["unchecked"] == ["lut", "ff", "bram"] and "fits" not in dsp_only["verdict"]
+    # Stratix V: DSP from the plan, the rest from the Cyclone V run (ALUTs against 2 per ALM)
+    res = {"estimate": {"stratix-v": {"dsp": 1880}},
+           "yosys": {"cyclonev": {"dsp": 2820, "lut": 660_000, "ff": 600_000, "bram": 900,
+                                  "flow": "per module"}}}
+    sv = needs(res)["stratix-v"]
+    assert (sv["dsp"], sv["lut"], sv["ff"], sv["bram"], sv["alm_min"]) == (
+        1880, 660_000, 600_000, 900, 330_000)
+    verdicts = {f["device"]: f for f in fits(res)}
+    assert verdicts["stratix-v-5sgsd8"]["over"] == ["lut"]  # 660,000 > 524,800 ALUTs

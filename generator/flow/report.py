@@ -17,11 +17,14 @@ from typing import Any
 
 from generator import __version__
 from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_write_text
 from generator.hw.autok import choice_record
 from generator.hw.cycles import cycle_report, pass_schedule
 from generator.hw.design import Design
-from generator.hw.devices import DEVICES, estimates
+from generator.hw.devices import estimates
 from generator.hw.plan import Pass, Plan, buffers_read, operand_len
+
+from .resources import STRATIX_V_METHOD, UNITS, fits, needs
 
 COLOURS = {"D": "#d6e6f5", "C": "#d9efd3", "O": "#fbe3c8", "post": "#ececec"}
 PASS_COLOURS = ["#4e79a7", "#f28e2b", "#59a14f", "#e15759", "#76b7b2", "#edc948",
@@ -185,7 +188,9 @@ def load_timeline(design: Path, config_hash: str) -> dict[str, Any] | None:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    return doc if doc.get("config_hash") == config_hash else None
+    if not isinstance(doc, dict) or doc.get("config_hash") != config_hash:
+        return None
+    return doc
 
 
 def predicted_issues(plan: Plan) -> dict[str, list[list[int]]]:
@@ -323,19 +328,12 @@ def _sections(design: Design, man: dict[str, Any], tl: dict[str, Any] | None
         "simulation for every config (tests/test_cosim.py)."]))
     res = man.get("resources", {})
     est = res.get("estimate") or estimates(plan)
-    erows = []
-    for fam, e in est.items():
-        fits = [f"{d.name}: {d.dsp} ({'fits' if e['dsp'] <= d.dsp else 'does NOT fit'}, "
-                f"{100 * e['dsp'] / d.dsp:.0f}%)" for d in DEVICES.values() if d.family == fam]
-        erows.append([fam, f"{e['dsp']} {e['dsp_unit']}",
-                      f"{e['multipliers']} x {e['per_multiplier']:g}", "; ".join(fits) or "-",
-                      e["source"]])
+    erows = [[fam, f"{e['dsp']} {e['dsp_unit']}", f"{e['multipliers']} x {e['per_multiplier']:g}",
+              e["source"]] for fam, e in est.items()]
     blocks: list[Any] = [
         "DSP blocks predicted from the plan's multiplier count (every multiplier one "
-        f"{plan.width}x{plan.width} fx_mul) and the cost of one multiply. Yosys has no "
-        "Stratix-V flow, so the Stratix-V figure is this estimate only.",
-        (["family", "DSP estimate", "multipliers x cost", "device capacity", "cost source"],
-               erows)]
+        f"{plan.width}x{plan.width} fx_mul) and the cost of one multiply.",
+        (["family", "DSP estimate", "multipliers x cost", "cost source"], erows)]
     ys = res.get("yosys") or {}
     if ys:
         yrows = [[t, f"{r['dsp']:g} {r['dsp_unit']}", f"{r['lut']} {r['lut_unit']}",
@@ -352,6 +350,28 @@ def _sections(design: Design, man: dict[str, Any], tl: dict[str, Any] | None
     else:
         blocks.append("No synthesis results yet: run `python -m generator synth DESIGN_DIR "
                       "--target xc7 --target cyclonev` on this folder (or `make synth`).")
+    frows = []
+    for f in fits({"estimate": est, "yosys": ys}):
+        units = UNITS[f["family"]]
+        for i, r in enumerate(f["rows"]):
+            need = "-" if r["need"] is None else f"{r['need']:,}"
+            have = "unknown" if r["have"] is None else f"{r['have']:,}"
+            share = "-" if r["share"] is None else f"{100 * r['share']:.0f}%"
+            frows.append([f["device"] if i == 0 else "", f"{r['resource']} "
+                          f"({units[r['resource']]})", need, have, share,
+                          f["verdict"] if i == 0 else ""])
+    need = needs({"estimate": est, "yosys": ys})
+    sv = need["stratix-v"]
+    blocks += [
+        "Does the design fit? Every device in all four resources: xc7 from the xc7 Yosys "
+        "counts, Stratix V estimated (Yosys has no Stratix-V flow): "
+        + "; ".join(f"{k}: {v}" for k, v in STRATIX_V_METHOD.items())
+        + (f" (at least {sv['alm_min']:,} ALMs)" if sv.get("alm_min") else
+           " -- without a Cyclone V run only the DSP blocks are estimated")
+        + ". A device fits only when every resource is known and within its capacity; "
+        "'-' is a resource not measured yet (run the synthesis targets), 'unknown' a "
+        "capacity not in the device table.",
+        (["device", "resource", "needs", "has", "share", "verdict"], frows)]
     sec.append(("Resources", blocks))
     if tl:
         compute = int(tl["compute"])
@@ -451,10 +471,10 @@ def write_report(design: Design, folder: str | Path, manifest: dict[str, Any],
         sections = _sections(design, manifest, tl)
         written = []
         for name, text in svgs.items():
-            (d / name).write_text(text, encoding="utf-8")
+            atomic_write_text(d / name, text)
             written.append(d / name)
-        (d / "report.md").write_text(_md(title, sections, d), encoding="utf-8")
-        (d / "report.html").write_text(_html(title, sections, svgs), encoding="utf-8")
+        atomic_write_text(d / "report.md", _md(title, sections, d))
+        atomic_write_text(d / "report.html", _html(title, sections, svgs))
     except OSError as err:
         raise ConfigError(f"cannot write the report to {d}: {err}") from None
     return [*written, d / "report.md", d / "report.html"]

@@ -86,8 +86,14 @@ def fit(device: Device, need: dict[str, Any]) -> dict[str, Any]:
         if want > have:
             over.append(res)
         rows.append({"resource": res, "need": want, "have": have, "share": share})
-    verdict = ("does NOT fit" if over else "fits" if not unknown else
-               "fits in what is checked")
+    ok = [r for r in RESOURCES if r not in over and r not in unknown]
+    if over:
+        verdict = f"does NOT fit ({', '.join(over)} over)"
+    elif unknown:
+        verdict = (f"not known: {', '.join(unknown)} not measured or capacity unknown"
+                   + (f"; {', '.join(ok)} within capacity" if ok else ""))
+    else:
+        verdict = "fits"
     return {"device": device.name, "family": device.family, "rows": rows, "over": over,
             "unchecked": unknown, "verdict": verdict}
 

@@ -26,8 +26,12 @@ from pathlib import Path
 from typing import Any
 
 from generator.contract.errors import ConfigError
+from generator.contract.files import atomic_write_text
+from generator.contract.progress import tool_failure
 from generator.hw.design import TOP
 from generator.hw.manifest import read_manifest
+
+from .resources import fits, needs
 
 # target -> (Yosys synthesis command, what it models)
 TARGETS: dict[str, tuple[str, str]] = {
@@ -147,8 +151,7 @@ def _yosys(exe: Path, script: str, cwd: Path, timeout: float | None, what: str,
             hint = (" -- the WebAssembly Yosys stops at 4 GiB of memory, which large designs "
                     "exceed: synthesise per module (--per-module) or use a native Yosys "
                     "(--yosys yosys; make tools installs Debian's)")
-        raise ConfigError(f"Yosys failed on {what} (exit {proc.returncode}); "
-                          f"see {log}{hint}")
+        raise tool_failure(f"Yosys on {what} (exit {proc.returncode}){hint}", log)
     return time.monotonic() - start
 
 
@@ -201,8 +204,7 @@ def _synth_per_module(exe: Path, rtl: Path, names: list[str], target: str, out: 
         stat = f"stat_{target}_{key}.json"
         seconds = _yosys(exe, f"{script}; tee -q -o {stat} stat -json", rtl, timeout,
                          f"{scripts[key][1]} for {target}", units / f"{key}.log")
-        (units / f"{key}.json").write_text((rtl / stat).read_text(encoding="utf-8"),
-                                           encoding="utf-8")
+        atomic_write_text(units / f"{key}.json", (rtl / stat).read_text(encoding="utf-8"))
         (rtl / stat).unlink()
         return key, seconds
 
@@ -248,25 +250,24 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     if per_module:
         split = _synth_per_module(exe, rtl, names, target, out, timeout, jobs)
         cells, seconds, flow = split["cells"], split["seconds"], split["flow"]
-        (out / "stat.json").write_text(json.dumps(
+        atomic_write_text(out / "stat.json", json.dumps(
             {"design": {"num_cells_by_type": dict(sorted(cells.items()))},
-             "units": split["units"]}, indent=2) + "\n", encoding="utf-8")
+             "units": split["units"]}, indent=2) + "\n")
     else:
         stat_name = f"stat_{target}.json"
         script = f"read_verilog -sv {' '.join(names)}; {command}; tee -q -o {stat_name} stat -json"
         seconds = _yosys(exe, script, rtl, timeout, f"{design} for {target}", out / "yosys.log")
         stat = rtl / stat_name
-        (out / "stat.json").write_text(stat.read_text(encoding="utf-8"), encoding="utf-8")
+        atomic_write_text(out / "stat.json", stat.read_text(encoding="utf-8"))
         stat.unlink()
         cells, flow = read_stat(out / "stat.json"), command
     version = subprocess.run([str(exe), "-V"], capture_output=True, text=True,
                              cwd=rtl).stdout.strip().split(" (")[0]
     res = {"target": target, "flow": flow, "yosys": version,
            "config_hash": man["config_hash"], "cells": cells, **classify(target, cells)}
-    (out / "resources.json").write_text(json.dumps(res, indent=2, sort_keys=True) + "\n",
-                                        encoding="utf-8")
+    atomic_write_text(out / "resources.json", json.dumps(res, indent=2, sort_keys=True) + "\n")
     # wall time varies from run to run: kept out of the manifest and the report
-    (out / "runtime.txt").write_text(f"{seconds:.1f} s wall\n", encoding="utf-8")
+    atomic_write_text(out / "runtime.txt", f"{seconds:.1f} s wall\n")
     res["seconds"] = seconds
     return res
 
@@ -282,7 +283,7 @@ def load_results(design: Path, config_hash: str) -> dict[str, dict[str, Any]]:
             res = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             continue
-        if res.get("config_hash") == config_hash:
+        if isinstance(res, dict) and res.get("config_hash") == config_hash:
             out[target] = res
     return out
 
@@ -294,6 +295,9 @@ def merge_into_manifest(design: Path) -> dict[str, Any]:
     resources = man.setdefault("resources", {})
     resources["yosys"] = {t: {k: v for k, v in r.items() if k != "config_hash"}
                           for t, r in found.items()}
-    (design / "manifest.json").write_text(json.dumps(man, indent=2, sort_keys=True) + "\n",
-                                          encoding="utf-8")
+    # what each device needs of every resource and whether it fits (flow/resources.py)
+    resources["stratix-v"] = needs(resources)["stratix-v"]
+    resources["fit"] = {f["device"]: {"verdict": f["verdict"], "over": f["over"],
+                                      "unchecked": f["unchecked"]} for f in fits(resources)}
+    atomic_write_text(design / "manifest.json", json.dumps(man, indent=2, sort_keys=True) + "\n")
     return man
