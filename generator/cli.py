@@ -83,7 +83,8 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     spec = load_spec(args.config)
     out = Path(args.out) if args.out else Path("hw_out") / spec.name
     g = generate(spec, out, args.backend)
-    print(f"wrote {len(g.rtl)} RTL files, rtl/files.f and manifest.json to {out}")
+    print(f"wrote {len(g.rtl)} RTL files, rtl/files.f, manifest.json and the clock "
+          f"constraints (constraints/{g.design.top}.sdc, .xdc) to {out}")
     if g.maxj:
         print(f"wrote {len(g.maxj)} MaxJ files to {out / 'maxj'} (NOT compiled: MaxCompiler is "
               "not available here; checked to parse as Java)")

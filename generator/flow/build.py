@@ -1,7 +1,8 @@
 """The ordered build steps of ``python -m generator generate``, and refreshing a report.
 
 1. elaborate the spec (auto-K once, the plan once);
-2. write the RTL, ``rtl/files.f`` and ``manifest.json`` (always: the report, synthesis and
+2. write the RTL, ``rtl/files.f``, ``manifest.json`` and the clock constraints
+   (``constraints/<top>.sdc`` and ``.xdc``; always: the report, synthesis, timing and
    cosimulation read them);
 3. merge any stored synthesis results of this very design into the manifest;
 4. write the MaxJ kernel and manager (when asked for);
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from generator.contract.spec import DesignSpec
+from generator.emit.constraints import write_constraints
 from generator.emit.maxj import write_maxj
 from generator.emit.verilog import write_design
 from generator.hw.cycles import cycle_report
@@ -38,6 +40,7 @@ def generate(spec: DesignSpec, out: Path, backend: str = "both") -> Generated:
     """Every file of ``spec``'s design in ``out`` (steps 1-5 above)."""
     design = elaborate(spec)
     rtl = write_design(design, out)
+    write_constraints(design, out)
     maxj = write_maxj(design.plan, out / "maxj") if backend in ("maxj", "both") else []
     return Generated(design, rtl, maxj, refresh_report(out, design))
 

@@ -20,6 +20,13 @@ from .devices import estimates
 from .stream import Status
 
 MANIFEST = "manifest.json"
+CONSTRAINT_SUFFIXES = (".sdc", ".xdc")  # generator.emit.constraints writes one of each
+
+
+def constraint_files(design: Design) -> list[str]:
+    """The design folder's constraint files (SDC and XDC of the top's clock), as listed in
+    the manifest."""
+    return [f"constraints/{design.top}{suffix}" for suffix in CONSTRAINT_SUFFIXES]
 
 
 def manifest(design: Design, files: list[str]) -> dict[str, Any]:
@@ -35,6 +42,9 @@ def manifest(design: Design, files: list[str]) -> dict[str, Any]:
         "spec": spec.to_dict(),
         "top": design.top,
         "files": files,
+        "constraints": {"files": constraint_files(design), "clock": "clk",
+                        "clock_mhz": spec.hardware.clock_mhz,
+                        "period_ns": round(1000.0 / spec.hardware.clock_mhz, 3)},
         "ports": {
             "clk": "clock", "rst": "synchronous reset, active high",
             "s_axis": {"tdata_bits": spec.hardware.stream_bits, "signals": [
