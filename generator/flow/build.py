@@ -4,7 +4,7 @@
 2. write the RTL, ``rtl/files.f``, ``manifest.json`` and the clock constraints
    (``constraints/<top>.sdc`` and ``.xdc``; always: the report, synthesis, timing and
    cosimulation read them);
-3. merge any stored synthesis results of this very design into the manifest;
+3. merge any stored synthesis and timing results of this very design into the manifest;
 4. write the MaxJ kernel and manager (when asked for);
 5. write the report from the design, the manifest and any measured timeline.
 """
@@ -22,7 +22,7 @@ from generator.hw.cycles import cycle_report
 from generator.hw.design import Design, elaborate
 from generator.hw.manifest import load_design
 
-from . import synth
+from . import synth, timing
 from .report import load_timeline, write_report
 
 BACKENDS = ("verilog", "maxj", "both")
@@ -47,9 +47,10 @@ def generate(spec: DesignSpec, out: Path, backend: str = "both") -> Generated:
 
 def refresh_report(folder: Path, design: Design | None = None) -> list[Path]:
     """Rewrite a design folder's report from its manifest and measured results (stored
-    synthesis results of this very design are merged into the manifest first)."""
+    synthesis and timing results of this very design are merged into the manifest first)."""
     design = design or load_design(folder)
-    manifest = synth.merge_into_manifest(folder)
+    synth.merge_into_manifest(folder)
+    manifest = timing.merge_into_manifest(folder)
     timeline = load_timeline(folder, design.spec.config_hash())
     return write_report(design, folder, manifest, timeline)
 
