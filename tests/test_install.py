@@ -74,6 +74,9 @@ def site(tmp_path_factory) -> Path:
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"generator/templates/verilog/top.sv.j2", "generator/templates/maxj/kernel.maxj.j2",
             "generator/templates/firmware/policy.c.j2", "generator/firmware/control_loop.c",
+            "generator/templates/constraints/clock.sdc.j2",
+            "generator/templates/constraints/clock.xdc.j2",
+            "generator/templates/timing/harness.sv.j2",
             "cosim/harness/stream_harness.cpp", "arm/arm.xml"} <= names
     assert not any(n.startswith(("tests/", "templates/", "firmware/")) for n in names)
     # every module of the checkout's packages, i.e. no subpackage missing from pyproject.toml
