@@ -30,6 +30,7 @@ logic depth, not a timing sign-off for that device.
 from __future__ import annotations
 
 import hashlib
+import heapq
 import json
 import math
 import re
@@ -85,6 +86,7 @@ HARD_BLOCKS = ("MULT18X18D", "ALU54B", "DP16KD", "TRELLIS_RAMW")
 LANE_PARAMS: dict[str, dict[str, int]] = {
     "pe_distributive": {"K": 1},  # K dot products of the same N inputs
     "pe_collective": {"K": 1},  # K streamed inputs into the same M sums
+    "pe_outer": {"R": 1},  # R x C independent products: one row of them
 }
 MAX_DEPTH = 3  # how far below the top's modules lanes are looked for
 UNITS = "units"
@@ -317,10 +319,13 @@ def _cell_type(name: str, types: dict[str, str]) -> str:
         return "CCU2C"
     if name.endswith("$tr_io"):
         return "TRELLIS_IO"
-    for t in ("MULT18X18D", "TRELLIS_FF", "CCU2C", "L6MUX21", "PFUMX", "LUT4", "DP16KD"):
-        if t in name:
-            return t
-    return "?"
+    # Yosys names a mapped cell after the net it drives plus its type, so the type named
+    # last in the name is the cell's (x_MULT18X18D_P31_B14_LUT4_Z is a LUT4)
+    known = ("MULT18X18D", "ALU54B", "TRELLIS_FF", "CCU2C", "L6MUX21", "PFUMX", "LUT4",
+             "DP16KD", "TRELLIS_DPR16X4")
+    at = {t: name.rfind(t) for t in known}
+    best = max(at, key=lambda t: at[t])
+    return best if at[best] >= 0 else "?"
 
 
 def _scope(cell: str, strip: str) -> str:
@@ -345,6 +350,8 @@ def summarise_path(path: dict[str, Any], types: dict[str, str] | None = None,
             continue
         name = s["from"]["cell"] if s.get("type") != "setup" else s["to"]["cell"]
         t = _cell_type(name, types)
+        # nextpnr splits a CCU2C (two carry bits) into $CCU2_COMB0 and $CCU2_COMB1
+        name = re.sub(r"\$CCU2_COMB[01]$", "", name)
         if cells and cells[-1]["cell"] == name:
             cells[-1]["ns"] = round(cells[-1]["ns"] + s["delay"], 3)
             continue
@@ -470,6 +477,8 @@ class _Flow:
                               "the design (python -m generator generate)")
         self.sdc = sdc
         self.tools: dict[str, str] = {}
+        self.pending: list[tuple[int, int, int, Unit]] = []
+        self.serial = 0
         self.work.mkdir(parents=True, exist_ok=True)
         for n in self.names:
             shutil.copyfile(rtl / n, self.work / n)
@@ -590,7 +599,7 @@ class _Flow:
             if depth < MAX_DEPTH and unit.kind != "whole":
                 for sub in _children(unit, counts, ", as the design instantiates it"):
                     if _below(sub.mods, sub.module, self.only or []):
-                        self.run_unit(sub, depth + 1, counts, done)
+                        self.push(sub, depth + 1)
             return
         if ok:
             udir = self.out / UNITS / unit.key
@@ -633,8 +642,21 @@ class _Flow:
                              else "nothing smaller to time"))
             done[unit.key] = {**base, "status": "too big", "detail": why,
                               "timed_instead": [s.key for s in subs]}
-        for sub in sorted(subs, key=lambda s: sum(estimate(s.mods, s.module, True).values())):
-            self.run_unit(sub, depth + 1, counts, done)
+        for sub in subs:
+            self.push(sub, depth + 1)
+
+    def push(self, unit: Unit, depth: int) -> None:
+        """Queue ``unit``: the smallest (by estimated flip-flops and multipliers) is timed
+        first, over the whole design, so a run stopped early has the quick units."""
+        need = estimate(unit.mods, unit.module, unit.kind != "whole")
+        size = need["TRELLIS_FF"] + 300 * need["MULT18X18D"]
+        self.serial += 1
+        heapq.heappush(self.pending, (size, self.serial, depth, unit))
+
+    def drain(self, counts: dict[str, int], done: dict[str, dict[str, Any]]) -> None:
+        while self.pending:
+            _, _, depth, unit = heapq.heappop(self.pending)
+            self.run_unit(unit, depth, counts, done)
 
     def save(self, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
         doc = self.document(units)
@@ -728,9 +750,9 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
                   f"({counts[c]} instance{'s' if counts[c] > 1 else ''} of this "
                   "parametrisation)", mods)
              for c in sorted(m.children)]
-    units.sort(key=lambda u: sum(estimate(u.mods, u.module, True).values()))
     for u in units:
-        flow.run_unit(u, 1, counts, done)
+        flow.push(u, 1)
+    flow.drain(counts, done)
     return _finish(flow, {**keep, **done})
 
 
@@ -789,7 +811,7 @@ def merge_into_manifest(design: Path) -> dict[str, Any]:
     man = read_manifest(design)
     found = load_results(design, man["config_hash"])
     if found:
-        man["timing"] = {t: _manifest_view(r) for t, r in found.items()}
+        man["timing"] = {t: _manifest_view(r, man["spec"]) for t, r in found.items()}
     else:
         man.pop("timing", None)
     (design / "manifest.json").write_text(json.dumps(man, indent=2, sort_keys=True) + "\n",
@@ -797,11 +819,14 @@ def merge_into_manifest(design: Path) -> dict[str, Any]:
     return man
 
 
-def _manifest_view(res: dict[str, Any]) -> dict[str, Any]:
+def _manifest_view(res: dict[str, Any], spec: dict[str, Any]) -> dict[str, Any]:
     view = {k: v for k, v in res.items() if k not in ("config_hash", "units")}
     units = {}
     for key, u in res.get("units", {}).items():
         u = dict(u)
+        if u.get("status") == "timed" and res.get("target") in TARGETS:
+            u["meaning"] = meaning(u, res["clock_mhz"], TARGETS[res["target"]],
+                                   named_device(spec))
         cp = u.get("critical_path")
         if cp:
             u["critical_path"] = {k: v for k, v in cp.items() if k != "cells"}
