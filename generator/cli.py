@@ -126,7 +126,8 @@ def _cmd_timing(args: argparse.Namespace) -> int:
     print(f"timing {design} on {tgt.part} ({args.target}): {timing.flow_text(tgt)}",
           flush=True)
     doc = timing.run_timing(design, args.target, modules=args.module, timeout=args.timeout,
-                            placer=args.placer, progress=lambda s: print(s, flush=True))
+                            placer=args.placer, fresh=args.fresh,
+                            progress=lambda s: print(s, flush=True))
     clock = doc["clock_mhz"]
     for key, u in doc["units"].items():
         if u.get("status") == "timed":
@@ -205,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "runs longer is recorded as a time-out)")
     p.add_argument("--placer", default="heap",
                    help="nextpnr placer: heap (default), sa or static")
+    p.add_argument("--fresh", action="store_true",
+                   help="time every unit again (by default a run keeps the units an earlier "
+                        "run of the same design timed with the same tools)")
     p.set_defaults(run=_cmd_timing)
     return parser
 

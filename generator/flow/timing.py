@@ -478,7 +478,11 @@ class _Flow:
         self.sdc = sdc
         self.tools: dict[str, str] = {}
         self.pending: list[tuple[int, int, int, Unit]] = []
+        self.queued: set[str] = set()
         self.serial = 0
+        self.done: dict[str, dict[str, Any]] = {}
+        self.earlier: dict[str, dict[str, Any]] = {}  # timed units to keep (same tools)
+        self.counts: dict[str, int] = {}
         self.work.mkdir(parents=True, exist_ok=True)
         for n in self.names:
             shutil.copyfile(rtl / n, self.work / n)
@@ -584,79 +588,101 @@ class _Flow:
         res.update(status="timed", **parse_report(doc, types))
         return res
 
-    def run_unit(self, unit: Unit, depth: int, counts: dict[str, int],
-                 done: dict[str, dict[str, Any]]) -> None:
-        if unit.key in done:
+    def push(self, unit: Unit, depth: int) -> None:
+        """Queue ``unit``, or at once what is timed instead when its estimate is too big
+        for the part. The smallest unit (by estimated flip-flops and multipliers) over the
+        whole design is timed first, so a run stopped early has the quick ones."""
+        if unit.key in self.done or unit.key in self.queued:
             return
-        harness = unit.kind != "whole"
-        need = estimate(unit.mods, unit.module, harness)
+        need = estimate(unit.mods, unit.module, unit.kind != "whole")
         ok, over = fits(need, self.target.capacity)
-        selected = self.only is None or unit.hdlname in self.only or unit.key in self.only
-        base = {"kind": unit.kind, "module": unit.hdlname, "params": unit.params,
+        if not ok and unit.kind != "whole":
+            self.expand(unit, depth, over)
+            return
+        self.queued.add(unit.key)
+        self.serial += 1
+        size = need["TRELLIS_FF"] + 300 * need["MULT18X18D"]
+        heapq.heappush(self.pending, (size, self.serial, depth, unit))
+
+    def drain(self) -> None:
+        while self.pending:
+            _, _, depth, unit = heapq.heappop(self.pending)
+            self.run_unit(unit, depth)
+
+    def selected(self, unit: Unit) -> bool:
+        return self.only is None or unit.hdlname in self.only or unit.key in self.only
+
+    def base(self, unit: Unit) -> dict[str, Any]:
+        return {"kind": unit.kind, "module": unit.hdlname, "params": unit.params,
                 "instances": unit.instances, "where": unit.where, "how": unit.how}
-        if ok and not selected:
-            # a named module below this one is timed as the design instantiates it
-            if depth < MAX_DEPTH and unit.kind != "whole":
-                for sub in _children(unit, counts, ", as the design instantiates it"):
-                    if _below(sub.mods, sub.module, self.only or []):
-                        self.push(sub, depth + 1)
-            return
-        if ok:
-            udir = self.out / UNITS / unit.key
-            udir.mkdir(parents=True, exist_ok=True)
-            self.progress(f"  {unit.key}: synth_ecp5 ...")
-            try:
-                cells, types, synth_s = self.synth(unit, udir)
-            except ConfigError as err:  # one unit's failure does not end the run
-                done[unit.key] = {**base, "status": "failed", "detail": str(err)}
-                self.progress(f"  {unit.key}: {err}")
-                self.save(done)
-                return
-            need = need_from_cells(cells)
-            ok, over = fits(need, self.target.capacity)
-            base.update(synth_cells=cells, need=need, synth_seconds=round(synth_s, 1))
-            if ok:
-                self.progress(f"  {unit.key}: {need['TRELLIS_COMB']} TRELLIS_COMB, "
-                              f"{need['TRELLIS_FF']} FF, {need['MULT18X18D']} MULT18X18D "
-                              f"after {synth_s:.0f} s; nextpnr ({self.placer}) ...")
-                res = {**base, **self.place_and_route(unit, udir, types)}
-                for f in ("netlist.json", "stat.json", "report.json", "harness.sv"):
-                    (self.work / f).unlink(missing_ok=True)
-                done[unit.key] = res
-                self.progress(f"  {unit.key}: {_result_line(res)}")
-                self.save(done)
-                return
-        if unit.kind == "whole":
-            done[unit.key] = {**base, "status": "too big", "detail": "; ".join(over),
-                              "timed_instead": ["each module the top instantiates"]}
-            self.progress(f"  whole design: too big for the part ({'; '.join(over)})")
-            return
+
+    def expand(self, unit: Unit, depth: int, over: list[str]) -> None:
+        """``unit`` is too big for the part: queue one lane of it (:data:`LANE_PARAMS`) or,
+        failing that, each distinct module it instantiates."""
         reduced = self.lane(unit) if depth < MAX_DEPTH else None
         subs = [reduced] if reduced else (
-            _children(unit, counts, ", which is too big for the part as a whole")
+            _children(unit, self.counts, ", which is too big for the part as a whole")
             if depth < MAX_DEPTH else [])
-        if selected or any(s.hdlname in (self.only or []) for s in subs):
+        if self.selected(unit) or any(_below(s.mods, s.module, self.only or [])
+                                      for s in subs):
             why = "; ".join(over)
             self.progress(f"  {unit.key}: too big for the part ({why}); "
-                          + (f"timing {', '.join(s.key for s in subs)}" if subs
+                          + (f"timing {', '.join(s.key for s in subs)} instead" if subs
                              else "nothing smaller to time"))
-            done[unit.key] = {**base, "status": "too big", "detail": why,
-                              "timed_instead": [s.key for s in subs]}
+            self.done[unit.key] = {**self.base(unit), "status": "too big", "detail": why,
+                                   "timed_instead": [s.key for s in subs]}
         for sub in subs:
             self.push(sub, depth + 1)
 
-    def push(self, unit: Unit, depth: int) -> None:
-        """Queue ``unit``: the smallest (by estimated flip-flops and multipliers) is timed
-        first, over the whole design, so a run stopped early has the quick units."""
-        need = estimate(unit.mods, unit.module, unit.kind != "whole")
-        size = need["TRELLIS_FF"] + 300 * need["MULT18X18D"]
-        self.serial += 1
-        heapq.heappush(self.pending, (size, self.serial, depth, unit))
-
-    def drain(self, counts: dict[str, int], done: dict[str, dict[str, Any]]) -> None:
-        while self.pending:
-            _, _, depth, unit = heapq.heappop(self.pending)
-            self.run_unit(unit, depth, counts, done)
+    def run_unit(self, unit: Unit, depth: int) -> None:
+        done = self.done
+        if unit.key in done:
+            return
+        base = self.base(unit)
+        if not self.selected(unit):
+            # a named module below this one is timed as the design instantiates it
+            if depth < MAX_DEPTH and unit.kind != "whole":
+                for sub in _children(unit, self.counts, ", as the design instantiates it"):
+                    if _below(sub.mods, sub.module, self.only or []):
+                        self.push(sub, depth + 1)
+            return
+        if unit.key in self.earlier:
+            done[unit.key] = self.earlier[unit.key]
+            self.progress(f"  {unit.key}: kept from the earlier run "
+                          f"({_result_line(done[unit.key])})")
+            return
+        udir = self.out / UNITS / unit.key
+        udir.mkdir(parents=True, exist_ok=True)
+        self.progress(f"  {unit.key}: synth_ecp5 ...")
+        try:
+            cells, types, synth_s = self.synth(unit, udir)
+        except ConfigError as err:  # one unit's failure does not end the run
+            done[unit.key] = {**base, "status": "failed", "detail": str(err)}
+            self.progress(f"  {unit.key}: {err}")
+            self.save(done)
+            return
+        need = need_from_cells(cells)
+        ok, over = fits(need, self.target.capacity)
+        base.update(synth_cells=cells, need=need, synth_seconds=round(synth_s, 1))
+        if not ok:
+            for f in ("netlist.json", "stat.json", "harness.sv"):
+                (self.work / f).unlink(missing_ok=True)
+            if unit.kind == "whole":
+                done[unit.key] = {**base, "status": "too big", "detail": "; ".join(over),
+                                  "timed_instead": ["each module the top instantiates"]}
+                self.progress(f"  whole design: too big for the part ({'; '.join(over)})")
+            else:
+                self.expand(unit, depth, over)
+            return
+        self.progress(f"  {unit.key}: {need['TRELLIS_COMB']} TRELLIS_COMB, "
+                      f"{need['TRELLIS_FF']} FF, {need['MULT18X18D']} MULT18X18D "
+                      f"after {synth_s:.0f} s; nextpnr ({self.placer}) ...")
+        res = {**base, **self.place_and_route(unit, udir, types)}
+        for f in ("netlist.json", "stat.json", "report.json", "harness.sv"):
+            (self.work / f).unlink(missing_ok=True)
+        done[unit.key] = res
+        self.progress(f"  {unit.key}: {_result_line(res)}")
+        self.save(done)
 
     def save(self, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
         doc = self.document(units)
@@ -718,12 +744,15 @@ def _result_line(u: dict[str, Any]) -> str:
 
 
 def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = None,
-               timeout: float | None = None, placer: str = "heap",
+               timeout: float | None = None, placer: str = "heap", fresh: bool = False,
                progress: Progress = print) -> dict[str, Any]:
     """Time ``design`` on ``target`` (see the module docstring); writes
-    timing/<target>/timing.json after every unit and returns its document. ``modules``
-    restricts the run to those modules (by RTL name or unit key); results of other units
-    from an earlier run of the same design are kept."""
+    timing/<target>/timing.json after every unit and returns its document.
+
+    ``modules`` restricts the run to those modules (by RTL name or unit key; ``whole`` for
+    the whole design) and times them again; the other units of an earlier run of the same
+    design stay. Without it, units an earlier run of the same design timed with the same
+    tool versions are kept (a stopped run goes on where it stopped) unless ``fresh``."""
     tgt = check_target(target)
     if placer not in ("heap", "sa", "static"):
         raise ConfigError(f"unknown placer {placer!r}; allowed: heap, sa, static")
@@ -731,29 +760,37 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
     flow.tools = tool_versions(flow.yosys, flow.pnr, flow.work)
     top = flow.man.get("top", TOP)
     mods = _cached_hierarchy(flow, top, progress)
-    counts = instance_counts(mods, top)
-    old = load_results(Path(design), flow.man["config_hash"]).get(target, {})
-    done: dict[str, dict[str, Any]] = {}
+    flow.counts = instance_counts(mods, top)
+    old = {} if fresh else load_results(Path(design), flow.man["config_hash"]).get(target, {})
     keep = dict(old.get("units", {})) if modules else {}
+    if not modules and old.get("tools") == flow.tools:
+        flow.earlier = {k: u for k, u in old.get("units", {}).items()
+                        if u.get("status") == "timed"}
     whole = Unit("whole", "whole", top, top, {}, 1, top, "the whole design, as generated",
                  mods)
     if modules is None or "whole" in modules:
-        flow.only = None if modules is None else [*modules, top]
-        flow.run_unit(whole, 0, counts, done)
-        if done["whole"]["status"] != "too big":
-            return _finish(flow, {**keep, **done})
+        flow.only = None
+        ok, over = fits(estimate(mods, top, False), tgt.capacity)
+        if ok:
+            flow.run_unit(whole, 0)
+        else:
+            flow.done["whole"] = {**flow.base(whole), "status": "too big",
+                                  "detail": "estimated from the elaborated hierarchy: "
+                                            + "; ".join(over),
+                                  "timed_instead": ["each module the top instantiates"]}
+            progress(f"  whole design: too big for the part ({'; '.join(over)})")
+        if flow.done["whole"]["status"] != "too big":
+            return _finish(flow, {**keep, **flow.done})
     flow.only = None if modules is None or "whole" in modules else modules
     m = mods[top]
-    units = [Unit(_unit_key(mods[c].hdlname, mods[c].params), "module", c, mods[c].hdlname,
-                  mods[c].params, counts[c], f"{top}.{m.first_instance[c]}",
-                  f"{mods[c].hdlname} as the top instantiates it "
-                  f"({counts[c]} instance{'s' if counts[c] > 1 else ''} of this "
-                  "parametrisation)", mods)
-             for c in sorted(m.children)]
-    for u in units:
-        flow.push(u, 1)
-    flow.drain(counts, done)
-    return _finish(flow, {**keep, **done})
+    for c in sorted(m.children):
+        n = flow.counts[c]
+        flow.push(Unit(_unit_key(mods[c].hdlname, mods[c].params), "module", c,
+                       mods[c].hdlname, mods[c].params, n, f"{top}.{m.first_instance[c]}",
+                       f"{mods[c].hdlname} as the top instantiates it ({n} instance"
+                       f"{'s' if n > 1 else ''} of this parametrisation)", mods), 1)
+    flow.drain()
+    return _finish(flow, {**keep, **flow.done})
 
 
 def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Module]:
