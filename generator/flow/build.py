@@ -1,9 +1,10 @@
 """The ordered build steps of ``python -m generator generate``, and refreshing a report.
 
 1. elaborate the spec (auto-K once, the plan once);
-2. write the RTL, ``rtl/files.f`` and ``manifest.json`` (always: the report, synthesis and
+2. write the RTL, ``rtl/files.f``, ``manifest.json`` and the clock constraints
+   (``constraints/<top>.sdc`` and ``.xdc``; always: the report, synthesis, timing and
    cosimulation read them);
-3. merge any stored synthesis results of this very design into the manifest;
+3. merge any stored synthesis and timing results of this very design into the manifest;
 4. write the MaxJ kernel and manager (when asked for);
 5. write the report from the design, the manifest and any measured timeline;
 6. remove the generated files of an earlier design in the folder that this one did not
@@ -20,13 +21,14 @@ from pathlib import Path
 from generator.contract.errors import ConfigError
 from generator.contract.files import is_name
 from generator.contract.spec import DesignSpec
+from generator.emit.constraints import write_constraints
 from generator.emit.maxj import maxj_files, write_maxj
 from generator.emit.verilog import write_design
 from generator.hw.cycles import cycle_report
 from generator.hw.design import Design, elaborate
 from generator.hw.manifest import MANIFEST, load_design
 
-from . import synth
+from . import synth, timing
 from .report import load_timeline, write_report
 
 BACKENDS = ("verilog", "maxj", "both")
@@ -41,7 +43,7 @@ GENERATE_HELP = (
     "generated design (no manifest.json) but holds any of those names is refused, so nothing "
     "of yours is overwritten.")
 # what generate and the flows after it write into a design folder
-_OUTPUT_NAMES = ("rtl", "maxj", MANIFEST, "report.md", "report.html", "chain.svg",
+_OUTPUT_NAMES = ("rtl", "maxj", "constraints", "timing", MANIFEST, "report.md", "report.html", "chain.svg",
                  "timeline.svg", "timeline.json", "synth", "sim_build")
 _RTL_FILE = re.compile(r"rtl/[A-Za-z0-9_]+\.sv")
 
@@ -92,9 +94,10 @@ def generate(spec: DesignSpec, out: Path, backend: str = "both") -> Generated:
     out = Path(out)
     earlier, other_design = _earlier_files(out, design.spec)
     rtl = write_design(design, out)
+    constraints = write_constraints(design, out)
     maxj = write_maxj(design.plan, out / "maxj") if backend in ("maxj", "both") else []
     report = refresh_report(out, design)
-    keep = {*rtl, *maxj, *report}
+    keep = {*rtl, *constraints, *maxj, *report}
     if not maxj and not other_design:  # --backend verilog: this design's MaxJ stays
         keep |= {out / "maxj" / f for f in maxj_files(design.spec.name)}
     for path in sorted(earlier - keep):
@@ -110,9 +113,10 @@ def generate(spec: DesignSpec, out: Path, backend: str = "both") -> Generated:
 
 def refresh_report(folder: Path, design: Design | None = None) -> list[Path]:
     """Rewrite a design folder's report from its manifest and measured results (stored
-    synthesis results of this very design are merged into the manifest first)."""
+    synthesis and timing results of this very design are merged into the manifest first)."""
     design = design or load_design(folder)
-    manifest = synth.merge_into_manifest(folder)
+    synth.merge_into_manifest(folder)
+    manifest = timing.merge_into_manifest(folder)
     timeline = load_timeline(folder, design.spec.config_hash())
     return write_report(design, folder, manifest, timeline)
 

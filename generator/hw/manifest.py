@@ -24,6 +24,14 @@ MANIFEST = "manifest.json"
 FILE_LIST = "rtl/files.f"
 _REGENERATE = "regenerate it with 'python -m generator generate CONFIG --out DIR'"
 
+CONSTRAINT_SUFFIXES = (".sdc", ".xdc")  # generator.emit.constraints writes one of each
+
+
+def constraint_files(design: Design) -> list[str]:
+    """The design folder's constraint files (SDC and XDC of the top's clock), as listed in
+    the manifest."""
+    return [f"constraints/{design.top}{suffix}" for suffix in CONSTRAINT_SUFFIXES]
+
 
 def manifest(design: Design, files: list[str]) -> dict[str, Any]:
     """Everything a host or a reader needs about the generated design."""
@@ -38,6 +46,9 @@ def manifest(design: Design, files: list[str]) -> dict[str, Any]:
         "spec": spec.to_dict(),
         "top": design.top,
         "files": files,
+        "constraints": {"files": constraint_files(design), "clock": "clk",
+                        "clock_mhz": spec.hardware.clock_mhz,
+                        "period_ns": round(1000.0 / spec.hardware.clock_mhz, 3)},
         "ports": {
             "clk": "clock", "rst": "synchronous reset, active high",
             "s_axis": {"tdata_bits": spec.hardware.stream_bits, "signals": [
