@@ -43,8 +43,8 @@ GENERATE_HELP = (
     "generated design (no manifest.json) but holds any of those names is refused, so nothing "
     "of yours is overwritten.")
 # what generate and the flows after it write into a design folder
-_OUTPUT_NAMES = ("rtl", "maxj", "constraints", "timing", MANIFEST, "report.md", "report.html", "chain.svg",
-                 "timeline.svg", "timeline.json", "synth", "sim_build")
+_OUTPUT_NAMES = ("rtl", "maxj", "constraints", "timing", MANIFEST, "report.md", "report.html",
+                 "chain.svg", "timeline.svg", "timeline.json", "synth", "sim_build")
 _RTL_FILE = re.compile(r"rtl/[A-Za-z0-9_]+\.sv")
 
 
