@@ -74,14 +74,21 @@ class _PassView:
         self.name = p.name
         self.module = f"pass_{p.name}"
         self.length, self.k, self.groups = p.length, p.k, p.groups
-        self.latency, self.core = p.latency, p.core_latency
+        self.timing = t = p.timing
+        self.latency, self.core = t.latency, t.core
         self.pad_words = p.groups * p.k - p.length  # zero words completing the last group
         self.sample_width = _clog2(plan.spec.batch + 1)
         self.group_width = _clog2(p.groups)
         self.q_group_width = _clog2(plan.spec.batch)
-        # stages whose tags the PEs read: operands (0), stream (2), consumers (3), post
-        used = {0, 2} | ({3} if p.collective or p.outer_sk or p.outer_ks else set())
-        self.stages = sorted(used | ({p.core_latency} if p.post else set()))
+        # stages whose tags the PEs read: operands, stream, consumers, post operations
+        used = {t.issue, t.stream}
+        if p.collective:
+            used |= {t.collective, t.collective_write}
+        if p.outer_sk or p.outer_ks:
+            used.add(t.outer)
+        for po in t.posts:
+            used |= set(po.reads) | {po.result}
+        self.stages = sorted(used)
         self.deps = list(p.deps)
         self.weights: dict[str, dict[str, Any]] = {}
         self.reads: dict[str, dict[str, Any]] = {}
@@ -155,7 +162,7 @@ class _PassView:
                 "padded": _zero_pad(port, (pad_rows - rows) * cols)}
 
     def _dot(self, dot: Dot, tag: str) -> dict[str, Any]:
-        x = self._operand(dot.x, 0, f"{tag}_x")
+        x = self._operand(dot.x, self.timing.issue, f"{tag}_x")
         what = "rows" if dot.tap.by == "row" else "columns"
         return {
             "n": dot.n, "x": x, "tap": self._tap(dot.tap),
@@ -181,7 +188,8 @@ class _PassView:
         self.summary = _summary(p)
         self.source = self._dot(p.source, "source") if p.source else None
         self.mask_dot = self._dot(p.mask_dot, "mask") if p.mask_dot else None
-        self.mask_buffer = self._row(p.mask_buffer, 2, p.length) if p.mask_buffer else None
+        t = self.timing
+        self.mask_buffer = self._row(p.mask_buffer, t.stream, p.length) if p.mask_buffer else None
         self.store = self._buffer(p.store) if p.store else None
         self.stride = p.groups * p.k
         self.collective = None
@@ -196,16 +204,16 @@ class _PassView:
             }
         self.outer_sk = []
         for o in p.outer_sk:
-            x = self._operand(o.x, 2, _port(o.grad.removeprefix(GRAD), "x_"))
+            x = self._operand(o.x, t.stream, _port(o.grad.removeprefix(GRAD), "x_"))
             prefix = self._grad(o.grad, k * _op_len(o.x), self.pw)
             self.outer_sk.append({"prefix": prefix, "x": x, "cols": _op_len(o.x),
                                   "comment": f"{o.grad}[l, :] += stream_l x "
                                              f"{self.operands[-1]['what']}"})
         self.outer_ks = []
         for o in p.outer_ks:
-            d = self._operand(o.d, 2, _port(o.grad.removeprefix(GRAD), "d_"))
+            d = self._operand(o.d, t.stream, _port(o.grad.removeprefix(GRAD), "d_"))
             dc = self.operands[-1]["what"]
-            x = self._operand(o.x, 2, _port(o.grad.removeprefix(GRAD), "xs_"))
+            x = self._operand(o.x, t.stream, _port(o.grad.removeprefix(GRAD), "xs_"))
             xc = self.operands[-1]["what"]
             prefix = self._grad(o.grad, _op_len(o.d) * k, self.pw)
             self.outer_ks.append({"prefix": prefix, "d": d, "x": x, "rows": _op_len(o.d),
@@ -215,10 +223,10 @@ class _PassView:
             prefix = self._grad(o.grad, k, self.w)
             self.bias.append({"prefix": prefix, "comment": f"{o.grad}[l] += stream_l"})
         self.post = []
-        for po in p.post:
+        for po, pt in zip(p.post, t.posts, strict=True):
             kind = post_kind(po.kind)
-            ins = [(local, self._row(buf, p.core_latency, po.length))
-                   for local, buf in zip(kind.inputs, po.ins, strict=True)]
+            ins = [(local, self._row(buf, stage, po.length))
+                   for local, buf, stage in zip(kind.inputs, po.ins, pt.reads, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
             if kind.stores_q:
                 self._grad("q", 1, self.w)
@@ -229,6 +237,7 @@ class _PassView:
                 "kind": po.kind, "name": po.kind, "ins": ins, "out": self._buffer(po.out),
                 "length": po.length, "bias_grad": bias, "comment": text,
                 "const": _hex(po.const, self.w), "stores_q": kind.stores_q,
+                "reads": pt.reads, "result": pt.result,
             })
         if p.deps:
             self.description.append(f"Starts a sample once {', '.join(p.deps)} finished it.")
@@ -278,6 +287,7 @@ class _PassView:
             "name": self.name, "module": self.module, "summary": self.summary,
             "description": self.description, "length": self.length, "k": self.k,
             "groups": self.groups, "latency": self.latency, "core": self.core,
+            "t": self.timing,
             "sample_width": self.sample_width, "group_width": self.group_width,
             "q_group_width": self.q_group_width, "stages": self.stages, "deps": self.deps,
             "weights": self.weights_list, "reads": self.reads_list, "owns": self.owns_list,

@@ -29,6 +29,7 @@ from generator.contract.layout import grad_key, param_key, param_shapes
 from generator.contract.numerics import quantize_scalar
 from generator.contract.spec import DesignSpec
 
+from .pipeline import PassTiming, pass_timing
 from .postops import post_kind
 
 # --- operands ------------------------------------------------------------------------------
@@ -165,14 +166,20 @@ class Pass:
         return math.ceil(self.length / self.k)
 
     @property
+    def timing(self) -> PassTiming:
+        """The stage numbers of the pass's PEs and post operations
+        (:mod:`generator.hw.pipeline`)."""
+        return pass_timing(self)
+
+    @property
     def core_latency(self) -> int:
         """Cycles from issuing a sample's last group until its PE results are stored."""
-        return 4 if (self.collective or self.outer_sk or self.outer_ks) else 3
+        return self.timing.core
 
     @property
     def latency(self) -> int:
         """Cycles from issuing a sample's last group until the sample is done."""
-        return self.core_latency + (1 if self.post else 0)
+        return self.timing.latency
 
     def multiplier_groups(self) -> dict[str, int]:
         """Multipliers instantiated by each PE of the pass."""
