@@ -124,7 +124,7 @@ def test_multiplier_count_is_the_plans(designs, config):
     assert counts == [plan.multipliers]
     rtl = designs(config) / "rtl"
     # the only data multiplication operator is the one in fx_mul
-    assert [p.name for p in rtl.glob("*.sv") if re.search(r"\ba \* b\b", p.read_text())] == [
+    assert [p.name for p in rtl.glob("*.sv") if re.search(r"\bma \* mb\b", p.read_text())] == [
         "fx_mul.sv"
     ]
 

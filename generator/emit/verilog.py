@@ -25,9 +25,10 @@ from generator.hw import postops
 from generator.hw.cycles import cycle_report
 from generator.hw.design import Design
 from generator.hw.manifest import MANIFEST, manifest
+from generator.hw.pipeline import MUL_LATENCY, POST_MUL_LATENCY
 from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
 from generator.hw.postops import post_kind
-from generator.hw.stream import STATUS_WORDS, Status
+from generator.hw.stream import STATUS_WORDS, Status, chain_starts_early
 
 from .templating import template_environment
 
@@ -37,6 +38,7 @@ TEMPLATES = "verilog"  # templates/verilog/, packaged as generator.templates
 _FIXED = [
     ("fx_mul", "fixed-point multiplier"),
     ("fx_sat", "saturation to the W-bit range"),
+    ("add_tree", "pipelined adder tree of 3-input adds"),
     ("pe_distributive", "distributive processing element"),
     ("pe_collective", "collective processing element"),
     ("pe_outer", "outer-product processing element of the weight gradients"),
@@ -75,14 +77,14 @@ class _PassView:
         self.name = p.name
         self.module = f"pass_{p.name}"
         self.length, self.k, self.groups = p.length, p.k, p.groups
-        self.latency, self.core = p.latency, p.core_latency
+        self.timing = t = p.timing
+        self.latency, self.core = t.latency, t.core
         self.pad_words = p.groups * p.k - p.length  # zero words completing the last group
         self.sample_width = _clog2(plan.spec.batch + 1)
         self.group_width = _clog2(p.groups)
         self.q_group_width = _clog2(plan.spec.batch)
-        # stages whose tags the PEs read: operands (0), stream (2), consumers (3), post
-        used = {0, 2} | ({3} if p.collective or p.outer_sk or p.outer_ks else set())
-        self.stages = sorted(used | ({p.core_latency} if p.post else set()))
+        # the tags of every stage (each pass reads the ones its PEs need)
+        self.stages = list(range(t.stages))
         self.deps = list(p.deps)
         self.weights: dict[str, dict[str, Any]] = {}
         self.reads: dict[str, dict[str, Any]] = {}
@@ -156,7 +158,7 @@ class _PassView:
                 "padded": _zero_pad(port, (pad_rows - rows) * cols)}
 
     def _dot(self, dot: Dot, tag: str) -> dict[str, Any]:
-        x = self._operand(dot.x, 0, f"{tag}_x")
+        x = self._operand(dot.x, self.timing.issue, f"{tag}_x")
         what = "rows" if dot.tap.by == "row" else "columns"
         return {
             "n": dot.n, "x": x, "tap": self._tap(dot.tap),
@@ -182,14 +184,16 @@ class _PassView:
         self.summary = _summary(p)
         self.source = self._dot(p.source, "source") if p.source else None
         self.mask_dot = self._dot(p.mask_dot, "mask") if p.mask_dot else None
-        self.mask_buffer = self._row(p.mask_buffer, 2, p.length) if p.mask_buffer else None
+        t = self.timing
+        self.mask_buffer = self._row(p.mask_buffer, t.stream, p.length) if p.mask_buffer else None
         self.store = self._buffer(p.store) if p.store else None
         self.stride = p.groups * p.k
         self.collective = None
         if p.collective:
             c = p.collective
             self.collective = {
-                "m": c.m, "tap": self._tap(c.tap), "out": self._buffer(c.out),
+                "m": c.m, "tap": self._tap(c.tap), "stored": p.collective_stored,
+                "out": self._buffer(c.out) if p.collective_stored else None,
                 "bias": self._weight(c.bias) if c.bias else None, "relu_in": c.relu_in,
                 "acc_width": _acc_width(p.length + 1, self.pw),
                 "comment": f"{c.out} = sat({'b + ' if c.bias else ''}sum over the stream of "
@@ -197,16 +201,16 @@ class _PassView:
             }
         self.outer_sk = []
         for o in p.outer_sk:
-            x = self._operand(o.x, 2, _port(o.grad.removeprefix(GRAD), "x_"))
+            x = self._operand(o.x, t.stream, _port(o.grad.removeprefix(GRAD), "x_"))
             prefix = self._grad(o.grad, k * _op_len(o.x), self.pw)
             self.outer_sk.append({"prefix": prefix, "x": x, "cols": _op_len(o.x),
                                   "comment": f"{o.grad}[l, :] += stream_l x "
                                              f"{self.operands[-1]['what']}"})
         self.outer_ks = []
         for o in p.outer_ks:
-            d = self._operand(o.d, 2, _port(o.grad.removeprefix(GRAD), "d_"))
+            d = self._operand(o.d, t.stream, _port(o.grad.removeprefix(GRAD), "d_"))
             dc = self.operands[-1]["what"]
-            x = self._operand(o.x, 2, _port(o.grad.removeprefix(GRAD), "xs_"))
+            x = self._operand(o.x, t.stream, _port(o.grad.removeprefix(GRAD), "xs_"))
             xc = self.operands[-1]["what"]
             prefix = self._grad(o.grad, _op_len(o.d) * k, self.pw)
             self.outer_ks.append({"prefix": prefix, "d": d, "x": x, "rows": _op_len(o.d),
@@ -216,10 +220,12 @@ class _PassView:
             prefix = self._grad(o.grad, k, self.w)
             self.bias.append({"prefix": prefix, "comment": f"{o.grad}[l] += stream_l"})
         self.post = []
-        for po in p.post:
+        for po, pt in zip(p.post, t.posts, strict=True):
             kind = post_kind(po.kind)
-            ins = [(local, self._row(buf, p.core_latency, po.length))
-                   for local, buf in zip(kind.inputs, po.ins, strict=True)]
+            # the pass's own collective outputs are read as they leave the PE
+            ins = [(local, "collect_y" if p.collective and buf == p.collective.out
+                    else self._row(buf, stage, po.length))
+                   for local, buf, stage in zip(kind.inputs, po.ins, pt.reads, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
             if kind.stores_q:
                 self._grad("q", 1, self.w)
@@ -230,6 +236,9 @@ class _PassView:
                 "kind": po.kind, "name": po.kind, "ins": ins, "out": self._buffer(po.out),
                 "length": po.length, "bias_grad": bias, "comment": text,
                 "const": _hex(po.const, self.w), "stores_q": kind.stores_q,
+                "reads": pt.reads, "result": pt.result,
+                "en": {name: f"s{stage}_post" for name, stage in pt.steps.items()},
+                "ce": {name: _ce(stage, regs) for name, (stage, regs) in pt.ce.items()},
             })
         if p.deps:
             self.description.append(f"Starts a sample once {', '.join(p.deps)} finished it.")
@@ -279,6 +288,8 @@ class _PassView:
             "name": self.name, "module": self.module, "summary": self.summary,
             "description": self.description, "length": self.length, "k": self.k,
             "groups": self.groups, "latency": self.latency, "core": self.core,
+            "t": self.timing, "mul_latency": MUL_LATENCY,
+            "post_mul_latency": POST_MUL_LATENCY,
             "sample_width": self.sample_width, "group_width": self.group_width,
             "q_group_width": self.q_group_width, "stages": self.stages, "deps": self.deps,
             "weights": self.weights_list, "reads": self.reads_list, "owns": self.owns_list,
@@ -289,6 +300,12 @@ class _PassView:
             "collective": self.collective, "outer_sk": self.outer_sk, "outer_ks": self.outer_ks,
             "bias": self.bias, "post": self.post, "uses_p_width": self.uses_p_width,
         }
+
+
+def _ce(first: int, registers: int) -> str:
+    """The clock enables of a multiplier whose inputs are taken at stage ``first``: the
+    post flags of its ``registers`` stages, the last one first."""
+    return "{" + ", ".join(f"s{first + j}_post" for j in reversed(range(registers))) + "}"
 
 
 def buffer_stride(plan: Plan, name: str) -> int:
@@ -354,7 +371,8 @@ def render(design: Design) -> dict[str, str]:
          segments=n.tanh_segments, shift=n.tanh_index_shift,
          index_bits=max(1, int(math.log2(n.tanh_segments))),
          range_raw=int(n.tanh_range * n.one), range_str=f"{n.tanh_range:g}",
-         lit=lambda v: _hex(v, n.width))
+         lit=lambda v: _hex(v, n.width), lit1=lambda v: _hex(v, n.width + 1),
+         post_mul_latency=POST_MUL_LATENCY)
 
     views = [_PassView(plan, p) for p in plan.passes]
     for v in views:
@@ -415,6 +433,7 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
         "weights": weights, "batch_buffers": batch_buffers, "buffers": buffers,
         "passes": [v.context() for v in views], "stores": stores,
         "status_beats": status_beats, "status_codes": _status_localparams(),
+        "early_start": chain_starts_early(plan),
     }
 
 

@@ -29,6 +29,7 @@ from generator.contract.layout import grad_key, param_key, param_shapes
 from generator.contract.numerics import quantize_scalar
 from generator.contract.spec import DesignSpec
 
+from .pipeline import PassTiming, pass_timing
 from .postops import post_kind
 
 # --- operands ------------------------------------------------------------------------------
@@ -159,20 +160,29 @@ class Pass:
     bias: list[BiasStream] = field(default_factory=list)
     post: list[PostOp] = field(default_factory=list)
     deps: tuple[str, ...] = ()
+    # another pass reads the collective's outputs from their buffer (else only this pass's
+    # post operation reads them, as they leave the PE, and the buffer is not written)
+    collective_stored: bool = True
 
     @property
     def groups(self) -> int:
         return math.ceil(self.length / self.k)
 
     @property
+    def timing(self) -> PassTiming:
+        """The stage numbers of the pass's PEs and post operations
+        (:mod:`generator.hw.pipeline`)."""
+        return pass_timing(self)
+
+    @property
     def core_latency(self) -> int:
         """Cycles from issuing a sample's last group until its PE results are stored."""
-        return 4 if (self.collective or self.outer_sk or self.outer_ks) else 3
+        return self.timing.core
 
     @property
     def latency(self) -> int:
         """Cycles from issuing a sample's last group until the sample is done."""
-        return self.core_latency + (1 if self.post else 0)
+        return self.timing.latency
 
     def multiplier_groups(self) -> dict[str, int]:
         """Multipliers instantiated by each PE of the pass."""
@@ -514,6 +524,10 @@ def build_plan(spec: DesignSpec) -> Plan:
     _fuse_through(b)
     _assign_k(spec, b.passes)
     _deps(b)
+    for p in b.passes:
+        if p.collective:
+            p.collective_stored = any(p.collective.out in buffers_read(q)
+                                      for q in b.passes if q is not p)
     # Group sizes of the gradient stores follow the passes that update them.
     by_name = {p.name: p for p in b.passes}
     stores = []
