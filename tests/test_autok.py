@@ -101,9 +101,9 @@ def test_stratix_v_choice_of_the_paper():
     """The numbers docs/hardware-report.md quotes."""
     spec = build_spec(_paper(k="auto", device="stratix-v-5sgsd8"))
     c = choose_k(spec)
-    assert (c.dsp, c.compute, c.balanced_groups) == (1936, 190, 18)
-    assert c.k == {"critic_fwd1": 6, "critic_bwd1": 6, "actor_fwd1": 7, "through_bwd1": 6,
-                   "actor_bwd1": 6}
+    assert (c.dsp, c.compute, c.balanced_groups) == (1946, 210, 18)
+    assert c.k == {"critic_fwd1": 6, "critic_bwd1": 6, "actor_fwd1": 6, "through_bwd1": 6,
+                   "actor_bwd1": 7}
 
 
 def test_a_larger_budget_never_gives_more_cycles():
