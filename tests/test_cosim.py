@@ -200,7 +200,7 @@ def test_cosim_run_cli_with_waves(tmp_path):
         assert int(data["cycles_compute"]) == rep.compute
         assert int(data["cycles_job"]) == rep.job
     vcd = out.with_suffix(".vcd")
-    assert vcd.is_file() and b"$enddefinitions" in vcd.read_bytes()[:200_000]
+    assert vcd.is_file() and b"$enddefinitions" in vcd.read_bytes()[:5_000_000]
 
 
 def test_cosim_run_cli_errors(tmp_path):

@@ -50,11 +50,10 @@ def _sources(design: Path) -> list[str]:
 @pytest.mark.rtl
 @pytest.mark.parametrize("config", CONFIGS)
 def test_verilator_lint_wall_is_silent(designs, config):
-    tool_env()
     proc = subprocess.run(
         ["verilator", "--lint-only", "-Wall", "--top-module", TOP,
          *_sources(designs(config))],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=300, env=tool_env(),
     )
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-4000:]
 
@@ -124,7 +123,7 @@ def test_multiplier_count_is_the_plans(designs, config):
     assert counts == [plan.multipliers]
     rtl = designs(config) / "rtl"
     # the only data multiplication operator is the one in fx_mul
-    assert [p.name for p in rtl.glob("*.sv") if re.search(r"\ba \* b\b", p.read_text())] == [
+    assert [p.name for p in rtl.glob("*.sv") if re.search(r"\bma \* mb\b", p.read_text())] == [
         "fx_mul.sv"
     ]
 

@@ -22,6 +22,13 @@ from generator.contract.kernel import FixedArith
 from generator.contract.spec import NumericSpec, load_spec
 from generator.emit.verilog import render
 from generator.hw.design import elaborate
+from generator.hw.pipeline import (
+    MUL_LATENCY,
+    POST_MUL_LATENCY,
+    collective_levels,
+    dot_levels,
+    tree_levels,
+)
 
 pytestmark = [pytest.mark.hardware, pytest.mark.rtl]
 
@@ -42,8 +49,8 @@ def _sources(fmt: str) -> tuple[Path, ...]:
     files = render(elaborate(spec))
     out = ROOT / fmt / "rtl"
     out.mkdir(parents=True, exist_ok=True)
-    names = ["fx_mul.sv", "fx_sat.sv", "pe_distributive.sv", "pe_collective.sv", "pe_outer.sv",
-             "grad_store.sv", "tanh_pwl.sv"]
+    names = ["fx_mul.sv", "fx_sat.sv", "add_tree.sv", "pe_distributive.sv", "pe_collective.sv",
+             "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv"]
     for name in names:
         (out / name).write_text(files[name])
     return tuple(out / name for name in names)
@@ -85,37 +92,78 @@ def _operands(n, rng, shape, t):
 
 
 @pytest.mark.parametrize(
-    ("fmt", "n_in", "k"),
-    [("q4_12", 1, 1), ("q4_12", 5, 1), ("q4_12n", 5, 5), ("q8_24", 7, 3), ("q8_24n", 29, 6),
-     ("q6_10", 4, 2)],
+    ("fmt", "n_in", "k", "extra"),
+    [("q4_12", 1, 1, 0), ("q4_12", 1, 2, 2), ("q4_12", 5, 1, 0), ("q4_12n", 5, 5, 1),
+     ("q8_24", 7, 3, 0), ("q8_24n", 29, 6, 0), ("q6_10", 4, 2, 0), ("q8_24", 28, 2, 0)],
 )
-def test_pe_distributive(fmt, n_in, k):
+def test_pe_distributive(fmt, n_in, k, extra):
+    """``extra`` adder-tree levels beyond what N needs (a pass aligns two dots so)."""
     n = FORMATS[fmt]
     w_, pw = n.width, 2 * n.width - n.frac_bits
+    levels = dot_levels(n_in) + extra
+    depth = MUL_LATENCY + levels
     rng = np.random.default_rng(n_in * 10 + k)
     steps = 24
     xs = [_operands(n, rng, n_in, t) for t in range(steps)]
     ws = [_operands(n, rng, (k, n_in), t) for t in range(steps)]
     bs = [_operands(n, rng, k, t) for t in range(steps)]
     cycles, issued = [], []  # issued: the cycle index of each step's operands
-    for x, w, b in zip(xs, ws, bs, strict=True):
+    for x, w in zip(xs, ws, strict=True):
         while rng.random() < 0.3:  # bubbles (en low, other operands): the PE holds z
             cycles.append({"en": 0, "x": _pack(_raw(n, rng, n_in), w_),
-                           "w": _pack(_raw(n, rng, k * n_in), w_),
-                           "bias": _pack(_raw(n, rng, k), w_)})
+                           "w": _pack(_raw(n, rng, k * n_in), w_)})
         issued.append(len(cycles))
-        cycles.append({"en": 1, "x": _pack(x, w_), "w": _pack(w.reshape(-1), w_),
-                       "bias": _pack(b, w_)})
+        cycles.append({"en": 1, "x": _pack(x, w_), "w": _pack(w.reshape(-1), w_)})
+    cycles += [{"en": 0, "x": 0, "w": 0} for _ in range(MUL_LATENCY)]
+    # the bias follows its step by MUL_LATENCY - 1 cycles; other cycles see garbage
+    for c in cycles:
+        c["bias"] = _pack(_raw(n, rng, k), w_)
+    for t, i in enumerate(issued):
+        cycles[i + MUL_LATENCY - 1]["bias"] = _pack(bs[t], w_)
     params = {"N": n_in, "K": k, "WIDTH": w_, "FRAC": n.frac_bits,
               "NEAREST": int(n.rounding == "nearest"),
-              "ACC_WIDTH": pw + math.ceil(math.log2(n_in + 1))}
-    samples = _run(fmt, "pe_distributive", params, {"cycles": cycles, "outputs": ["z"]})
+              "ACC_WIDTH": pw + math.ceil(math.log2(n_in + 1)), "MUL_LATENCY": MUL_LATENCY,
+              "LEVELS": levels}
+    samples = _run(fmt, "pe_distributive", params,
+                   {"cycles": cycles, "outputs": ["z"], "drain": depth + 2})
     arith = FixedArith(n)
     for t, i in enumerate(issued):
         want = arith.dense(xs[t][None, :], ws[t], bs[t])[0]
-        np.testing.assert_array_equal(_unpack(samples[i + 2]["z"], k, w_), want, err_msg=t)
+        np.testing.assert_array_equal(_unpack(samples[i + depth]["z"], k, w_), want, err_msg=t)
         if i + 1 < len(cycles) and cycles[i + 1]["en"] == 0:  # held through a bubble
-            np.testing.assert_array_equal(_unpack(samples[i + 3]["z"], k, w_), want, err_msg=t)
+            np.testing.assert_array_equal(_unpack(samples[i + depth + 1]["z"], k, w_), want,
+                                          err_msg=t)
+
+
+@pytest.mark.parametrize(
+    ("terms", "outs", "extra"),
+    [(1, 1, 1), (2, 1, 0), (3, 1, 0), (4, 1, 0), (7, 1, 1), (9, 1, 0), (10, 1, 0), (28, 1, 0),
+     (2, 2, 1), (5, 2, 0), (6, 2, 0), (7, 2, 0), (19, 2, 1)],
+)
+def test_add_tree(terms, outs, extra):
+    """Exact sums of full-range terms at LEVELS cycles, held through bubbles."""
+    width, levels = 13, tree_levels(terms, outs) + extra
+    sum_width = width + math.ceil(math.log2(terms)) if terms > 1 else width
+    rng = np.random.default_rng(terms * 10 + outs)
+    vals = [rng.integers(-(1 << (width - 1)), 1 << (width - 1), size=terms) for _ in range(30)]
+    valid = [int(rng.random() < 0.7) for _ in range(30)] + [0] * (levels + 1)
+    cycles = []
+    for c in range(len(valid)):
+        ce = sum(valid[c - d] << d for d in range(levels) if c - d >= 0)
+        terms_now = vals[c] if c < len(vals) else np.zeros(terms, dtype=np.int64)
+        cycles.append({"ce": ce, "terms": _pack(terms_now, width)})
+    params = {"TERMS": terms, "WIDTH": width, "SUM_WIDTH": sum_width, "OUTS": outs,
+              "LEVELS": levels}
+    samples = _run("q4_12", "add_tree", params,
+                   {"cycles": cycles, "outputs": ["sums"], "drain": levels + 2})
+    last = None
+    for c in range(len(cycles)):
+        if c < len(vals) and valid[c]:
+            last = vals[c]
+        if last is None or c + levels >= len(samples):
+            continue
+        got = _unpack(samples[c + levels]["sums"], outs, sum_width)
+        assert got.sum() == last.sum(), c
 
 
 @pytest.mark.parametrize(
@@ -129,31 +177,54 @@ def test_pe_collective(fmt, m, k, length):
     rng = np.random.default_rng(m * 100 + k * 10 + length)
     groups = math.ceil(length / k)
     cycles, expect = [], []  # expect: (cycle index of the last group, y)
+    biases = []  # (cycle index of the first group, bias)
+    keeps = []  # (cycle index of a group, its lanes' mask)
     for sample in range(4):
         u = _operands(n, rng, groups * k, sample)
         u[length:] = 0  # past the stream's end
         w = _operands(n, rng, (groups * k, m), sample)
         bias = _operands(n, rng, m, sample)
+        keep = (rng.random(groups * k) < 0.7).astype(np.int64)  # a mask on the products
         for g in range(groups):
             while rng.random() < 0.3:  # bubbles: the PE must hold its partial sums
                 cycles.append({"in_valid": 0, "in_first": 0, "in_last": 0, "u": 0, "w": 0,
                                "bias": _pack(bias, w_)})
             lanes = slice(g * k, g * k + k)
+            if g == 0:
+                first_at = len(cycles)
+            keeps.append((len(cycles), keep[lanes]))
             cycles.append({"in_valid": 1, "in_first": int(g == 0),
                            "in_last": int(g == groups - 1), "u": _pack(u[lanes], w_),
                            "w": _pack(w[lanes].reshape(-1), w_), "bias": _pack(bias, w_)})
-        want = nx.sat(bias + nx.mul(w, u[:, None], n).sum(axis=0), n)
+        want = nx.sat(bias + (keep[:, None] * nx.mul(w, u[:, None], n)).sum(axis=0), n)
         expect.append((len(cycles) - 1, want))
+        biases.append((first_at, bias))
+    levels = collective_levels(k)
+    depth = MUL_LATENCY + levels + 1
     cycles.append({"in_valid": 0, "in_first": 0, "in_last": 0, "u": 0, "w": 0, "bias": 0})
+    # The bias is read when a sample's first group reaches the accumulator (stage depth - 1):
+    # a pass holds it for the whole job; here it changes between samples.
+    cycles += [dict(cycles[-1]) for _ in range(depth)]
+    for c, cyc in enumerate(cycles):
+        now = [b for first, b in biases if first + depth - 1 <= c]
+        cyc["bias"] = _pack(now[-1] if now else biases[0][1], w_)
+        cyc["keep"] = int(rng.integers(0, 1 << k))  # what the mask is at other cycles
+    for c, lanes in keeps:  # ... and with a group's products, MUL_LATENCY cycles on
+        cycles[c + MUL_LATENCY]["keep"] = _pack(lanes, 1)
     params = {"M": m, "K": k, "WIDTH": w_, "FRAC": n.frac_bits,
               "NEAREST": int(n.rounding == "nearest"),
-              "ACC_WIDTH": 2 * w_ - n.frac_bits + math.ceil(math.log2(length + 1))}
+              "ACC_WIDTH": 2 * w_ - n.frac_bits + math.ceil(math.log2(length + 1)),
+              "MUL_LATENCY": MUL_LATENCY, "LEVELS": levels}
     samples = _run(fmt, "pe_collective", params,
-                   {"cycles": cycles, "outputs": ["y", "y_valid"]})
-    valid_at = [i - 1 for i, s in enumerate(samples) if s["y_valid"] == 1]
+                   {"cycles": cycles, "outputs": ["y", "y_valid", "y_q", "y_q_valid"],
+                    "drain": depth + 3})
+    valid_at = [i - depth for i, s in enumerate(samples) if s["y_valid"] == 1]
     assert valid_at == [i for i, _ in expect]
+    valid_q_at = [i - depth - 1 for i, s in enumerate(samples) if s["y_q_valid"] == 1]
+    assert valid_q_at == [i for i, _ in expect]
     for i, want in expect:
-        np.testing.assert_array_equal(_unpack(samples[i + 1]["y"], m, w_), want)
+        np.testing.assert_array_equal(_unpack(samples[i + depth]["y"], m, w_), want)
+        np.testing.assert_array_equal(_unpack(samples[i + depth + 1]["y_q"], m, w_), want)
 
 
 @pytest.mark.parametrize(
@@ -232,23 +303,46 @@ def test_tanh_pwl(fmt):
     z = np.concatenate([knots, knots - 1, knots + 1, [n.raw_min, n.raw_max, 0, -1, 1],
                         np.random.default_rng(3).integers(n.raw_min, n.raw_max, 200)])
     z = np.clip(z, n.raw_min, n.raw_max)
-    samples = _run(fmt, "tanh_pwl", {}, {"combinational": True, "outputs": ["y"],
-                                          "cycles": [{"z": _pack([v], n.width)} for v in z]})
-    got = np.array([_unpack(s["y"], 1, n.width)[0] for s in samples])
+    lat = POST_MUL_LATENCY
+    samples = _run(fmt, "tanh_pwl", {"LATENCY": lat}, {
+        "outputs": ["y"], "drain": lat + 1,
+        "cycles": [{"en": 1, "z": _pack([v], n.width)} for v in z]})
+    got = np.array([_unpack(s["y"], 1, n.width)[0] for s in samples[lat:lat + len(z)]])
     np.testing.assert_array_equal(got, nx.tanh_pwl(z, n))
 
 
-@pytest.mark.parametrize("fmt", ["q4_12", "q4_12n", "q8_24", "q8_24n"])
-def test_fx_mul(fmt):
+@pytest.mark.parametrize(("fmt", "latency", "out_reg"),
+                         [("q4_12", 3, 1), ("q4_12n", 3, 1), ("q8_24", 3, 1), ("q8_24n", 3, 1),
+                          ("q8_24n", 2, 1), ("q4_12", 1, 1), ("q8_24n", 2, 0), ("q4_12", 1, 0)])
+def test_fx_mul(fmt, latency, out_reg):
+    """p = mul(a, b) + c, LATENCY cycles after a and b (c one cycle before a registered p,
+    with an unregistered one); with ce low a stage holds."""
     n = FORMATS[fmt]
     rng = np.random.default_rng(9)
-    a, b = _raw(n, rng, 300), _raw(n, rng, 300)
+    count = 300
+    a, b = _raw(n, rng, count), _raw(n, rng, count)
+    c = np.where(rng.random(count) < 0.5, 0, _raw(n, rng, count))
     pw = 2 * n.width - n.frac_bits
+    valid = [int(rng.random() < 0.8) for _ in range(count)] + [0] * latency
+    cycles = []
+    for t in range(len(valid)):
+        ce = sum(valid[t - s] << s for s in range(latency) if t - s >= 0)
+        i = t - (latency - 1)   # the step whose c enters now (read at the output)
+        cycles.append({"ce": ce,
+                       "a": _pack([a[t] if t < count else 0], n.width),
+                       "b": _pack([b[t] if t < count else 0], n.width),
+                       "c": _pack([c[i] if 0 <= i < count else 0], pw)})
     params = {"A_WIDTH": n.width, "B_WIDTH": n.width, "FRAC": n.frac_bits,
-              "NEAREST": int(n.rounding == "nearest")}
-    samples = _run(fmt, "fx_mul", params, {
-        "combinational": True, "outputs": ["p"],
-        "cycles": [{"a": _pack([x], n.width), "b": _pack([y], n.width)}
-                   for x, y in zip(a, b, strict=True)]})
-    got = np.array([_unpack(s["p"], 1, pw)[0] for s in samples])
-    np.testing.assert_array_equal(got, nx.mul(a, b, n))
+              "NEAREST": int(n.rounding == "nearest"), "LATENCY": latency, "OUT_REG": out_reg}
+    samples = _run(fmt, "fx_mul", params, {"cycles": cycles, "outputs": ["p"],
+                                           "drain": latency + 1})
+    want = nx.mul(a, b, n) + c
+    held = None
+    for t in range(count + latency):
+        if t < count and valid[t]:
+            held = want[t]
+        elif not out_reg:  # no output register: c is only given for valid steps
+            continue
+        if held is not None and t + latency < len(samples) and t < count:
+            assert _unpack(samples[t + latency]["p"], 1, pw)[0] == held, t
+

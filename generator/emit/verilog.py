@@ -24,9 +24,10 @@ from generator.hw import postops
 from generator.hw.cycles import cycle_report
 from generator.hw.design import Design
 from generator.hw.manifest import MANIFEST, manifest
+from generator.hw.pipeline import MUL_LATENCY, POST_MUL_LATENCY
 from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
 from generator.hw.postops import post_kind
-from generator.hw.stream import STATUS_WORDS, Status
+from generator.hw.stream import STATUS_WORDS, Status, chain_starts_early
 
 from .templating import template_environment
 
@@ -36,6 +37,7 @@ TEMPLATES = "verilog"  # templates/verilog/, packaged as generator.templates
 _FIXED = [
     ("fx_mul", "fixed-point multiplier"),
     ("fx_sat", "saturation to the W-bit range"),
+    ("add_tree", "pipelined adder tree of 3-input adds"),
     ("pe_distributive", "distributive processing element"),
     ("pe_collective", "collective processing element"),
     ("pe_outer", "outer-product processing element of the weight gradients"),
@@ -80,15 +82,8 @@ class _PassView:
         self.sample_width = _clog2(plan.spec.batch + 1)
         self.group_width = _clog2(p.groups)
         self.q_group_width = _clog2(plan.spec.batch)
-        # stages whose tags the PEs read: operands, stream, consumers, post operations
-        used = {t.issue, t.stream}
-        if p.collective:
-            used |= {t.collective, t.collective_write}
-        if p.outer_sk or p.outer_ks:
-            used.add(t.outer)
-        for po in t.posts:
-            used |= set(po.reads) | {po.result}
-        self.stages = sorted(used)
+        # the tags of every stage (each pass reads the ones its PEs need)
+        self.stages = list(range(t.stages))
         self.deps = list(p.deps)
         self.weights: dict[str, dict[str, Any]] = {}
         self.reads: dict[str, dict[str, Any]] = {}
@@ -196,7 +191,8 @@ class _PassView:
         if p.collective:
             c = p.collective
             self.collective = {
-                "m": c.m, "tap": self._tap(c.tap), "out": self._buffer(c.out),
+                "m": c.m, "tap": self._tap(c.tap), "stored": p.collective_stored,
+                "out": self._buffer(c.out) if p.collective_stored else None,
                 "bias": self._weight(c.bias) if c.bias else None, "relu_in": c.relu_in,
                 "acc_width": _acc_width(p.length + 1, self.pw),
                 "comment": f"{c.out} = sat({'b + ' if c.bias else ''}sum over the stream of "
@@ -225,7 +221,9 @@ class _PassView:
         self.post = []
         for po, pt in zip(p.post, t.posts, strict=True):
             kind = post_kind(po.kind)
-            ins = [(local, self._row(buf, stage, po.length))
+            # the pass's own collective outputs are read as they leave the PE
+            ins = [(local, "collect_y" if p.collective and buf == p.collective.out
+                    else self._row(buf, stage, po.length))
                    for local, buf, stage in zip(kind.inputs, po.ins, pt.reads, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
             if kind.stores_q:
@@ -238,6 +236,8 @@ class _PassView:
                 "length": po.length, "bias_grad": bias, "comment": text,
                 "const": _hex(po.const, self.w), "stores_q": kind.stores_q,
                 "reads": pt.reads, "result": pt.result,
+                "en": {name: f"s{stage}_post" for name, stage in pt.steps.items()},
+                "ce": {name: _ce(stage, regs) for name, (stage, regs) in pt.ce.items()},
             })
         if p.deps:
             self.description.append(f"Starts a sample once {', '.join(p.deps)} finished it.")
@@ -287,7 +287,8 @@ class _PassView:
             "name": self.name, "module": self.module, "summary": self.summary,
             "description": self.description, "length": self.length, "k": self.k,
             "groups": self.groups, "latency": self.latency, "core": self.core,
-            "t": self.timing,
+            "t": self.timing, "mul_latency": MUL_LATENCY,
+            "post_mul_latency": POST_MUL_LATENCY,
             "sample_width": self.sample_width, "group_width": self.group_width,
             "q_group_width": self.q_group_width, "stages": self.stages, "deps": self.deps,
             "weights": self.weights_list, "reads": self.reads_list, "owns": self.owns_list,
@@ -298,6 +299,12 @@ class _PassView:
             "collective": self.collective, "outer_sk": self.outer_sk, "outer_ks": self.outer_ks,
             "bias": self.bias, "post": self.post, "uses_p_width": self.uses_p_width,
         }
+
+
+def _ce(first: int, registers: int) -> str:
+    """The clock enables of a multiplier whose inputs are taken at stage ``first``: the
+    post flags of its ``registers`` stages, the last one first."""
+    return "{" + ", ".join(f"s{first + j}_post" for j in reversed(range(registers))) + "}"
 
 
 def buffer_stride(plan: Plan, name: str) -> int:
@@ -363,7 +370,8 @@ def render(design: Design) -> dict[str, str]:
          segments=n.tanh_segments, shift=n.tanh_index_shift,
          index_bits=max(1, int(math.log2(n.tanh_segments))),
          range_raw=int(n.tanh_range * n.one), range_str=f"{n.tanh_range:g}",
-         lit=lambda v: _hex(v, n.width))
+         lit=lambda v: _hex(v, n.width), lit1=lambda v: _hex(v, n.width + 1),
+         post_mul_latency=POST_MUL_LATENCY)
 
     views = [_PassView(plan, p) for p in plan.passes]
     for v in views:
@@ -424,6 +432,7 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
         "weights": weights, "batch_buffers": batch_buffers, "buffers": buffers,
         "passes": [v.context() for v in views], "stores": stores,
         "status_beats": status_beats, "status_codes": _status_localparams(),
+        "early_start": chain_starts_early(plan),
     }
 
 

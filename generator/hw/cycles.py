@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .plan import Plan
-from .stream import StreamLayout, stream_layout
+from .stream import StreamLayout, chain_starts_early, stream_layout
 
 
 @dataclass(frozen=True)
@@ -28,12 +28,14 @@ class CycleReport:
 
 
 def pass_schedule(plan: Plan) -> dict[str, list[int]]:
-    """Cycle (from the first compute cycle) at which each pass finishes each sample."""
+    """Cycle (from the first compute cycle) at which each pass finishes each sample. The
+    sequencers start at cycle -1 when the chain starts in the minibatch's last beat
+    (:func:`~generator.hw.stream.chain_starts_early`), else at 0."""
     batch = plan.spec.batch
     sample = {p.name: 0 for p in plan.passes}
     group = {p.name: 0 for p in plan.passes}
     done_at: dict[str, list[int]] = {p.name: [] for p in plan.passes}
-    t = 0
+    t = -1 if chain_starts_early(plan) else 0
     limit = 10 * batch * sum(p.groups + p.latency for p in plan.passes) + 100
     while t < limit:
         finished = {name: sum(1 for c in cs if c <= t) for name, cs in done_at.items()}

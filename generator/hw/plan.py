@@ -160,6 +160,9 @@ class Pass:
     bias: list[BiasStream] = field(default_factory=list)
     post: list[PostOp] = field(default_factory=list)
     deps: tuple[str, ...] = ()
+    # another pass reads the collective's outputs from their buffer (else only this pass's
+    # post operation reads them, as they leave the PE, and the buffer is not written)
+    collective_stored: bool = True
 
     @property
     def groups(self) -> int:
@@ -521,6 +524,10 @@ def build_plan(spec: DesignSpec) -> Plan:
     _fuse_through(b)
     _assign_k(spec, b.passes)
     _deps(b)
+    for p in b.passes:
+        if p.collective:
+            p.collective_stored = any(p.collective.out in buffers_read(q)
+                                      for q in b.passes if q is not p)
     # Group sizes of the gradient stores follow the passes that update them.
     by_name = {p.name: p for p in b.passes}
     stores = []

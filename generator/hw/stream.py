@@ -78,6 +78,23 @@ def stream_layout(plan: Plan) -> StreamLayout:
     )
 
 
+def chain_starts_early(plan: Plan) -> bool:
+    """Whether the PE chain starts in the cycle of the minibatch's last beat rather than in
+    the cycle after it: when that beat holds only targets ``y`` (or padding), every word the
+    passes read in their first stages is loaded by then, and ``y`` is first read by the
+    critic error, stages later, once the beat is stored. The compute cycles (counted from
+    the cycle after the last beat) are then one fewer."""
+    lay = stream_layout(plan)
+    sp = plan.spec
+    before_y = sp.batch * (sp.state_size + sp.action_size)  # words of s and a
+    if before_y > (lay.batch_beats - 1) * lay.words_per_beat:
+        return False
+    y_reads = [stage for p in plan.passes for po, pt in zip(p.post, p.timing.posts, strict=True)
+               for buf, stage in zip(po.ins, pt.reads, strict=True) if buf == "y"]
+    assert all(stage >= 1 for stage in y_reads), y_reads  # y is stored before it is read
+    return True
+
+
 def max_job_words(plan: Plan) -> int:
     """Input words of the longest job (parameters streamed), padding included."""
     return 1 + plan.param_words + plan.batch_words + plan.spec.hardware.stream_words * 3
