@@ -50,7 +50,7 @@ def _sources(fmt: str) -> tuple[Path, ...]:
     out = ROOT / fmt / "rtl"
     out.mkdir(parents=True, exist_ok=True)
     names = ["fx_mul.sv", "fx_sat.sv", "add_tree.sv", "pe_distributive.sv", "pe_collective.sv",
-             "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv"]
+             "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv", "axis_register.sv"]
     for name in names:
         (out / name).write_text(files[name])
     return tuple(out / name for name in names)
@@ -345,4 +345,29 @@ def test_fx_mul(fmt, latency, out_reg):
             continue
         if held is not None and t + latency < len(samples) and t < count:
             assert _unpack(samples[t + latency]["p"], 1, pw)[0] == held, t
+
+
+@pytest.mark.parametrize(("seed", "p_valid", "p_ready"), [(1, 1.0, 1.0), (2, 0.7, 0.5),
+                                                         (3, 0.3, 0.9), (4, 0.9, 0.2)])
+def test_axis_register(seed, p_valid, p_ready):
+    """Every beat taken (s_tvalid with s_tready) leaves once and in order, with its tlast;
+    without stalls a beat leaves one cycle after it entered, at full throughput."""
+    rng = np.random.default_rng(seed)
+    width, count = 40, 300
+    data = rng.integers(0, 1 << width, size=count)
+    last = rng.integers(0, 2, size=count)
+    cycles = [{"rst": int(c < 2), "s_tvalid": int(c >= 2 and rng.random() < p_valid),
+               "s_tdata": int(data[c]), "s_tlast": int(last[c]),
+               "m_tready": int(rng.random() < p_ready)} for c in range(count)]
+    cycles += [dict(cycles[-1], s_tvalid=0, m_tready=1) for _ in range(4)]
+    samples = _run("q4_12", "axis_register", {"DATA_WIDTH": width},
+                   {"cycles": cycles, "outputs": ["s_tready", "m_tvalid", "m_tdata", "m_tlast"]})
+    # samples[c] shows the registers during cycle c, while cycles[c] is applied
+    taken = [c for c, v in enumerate(cycles) if v["s_tvalid"] and samples[c]["s_tready"]]
+    got = [(s["m_tdata"], s["m_tlast"]) for c, s in enumerate(samples)
+           if c < len(cycles) and s["m_tvalid"] == 1 and cycles[c]["m_tready"]]
+    assert got == [(int(data[c]), int(last[c])) for c in taken]
+    if p_valid == 1.0 and p_ready == 1.0:
+        assert taken == list(range(2, count))
+        assert all(samples[c + 1]["m_tdata"] == data[c] for c in taken)
 

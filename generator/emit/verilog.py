@@ -44,6 +44,7 @@ _FIXED = [
     ("grad_store", "gradient accumulator register file, read out by beat"),
     ("load_buffer", "input buffer of the parameters and the minibatch"),
     ("pass_sequencer", "sample and group sequencer of one pass"),
+    ("axis_register", "AXI4-Stream register slice (skid buffer)"),
 ]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .pipeline import OUTPUT_LATENCY
 from .plan import Plan
 from .stream import StreamLayout, chain_starts_early, stream_layout
 
@@ -17,7 +18,8 @@ from .stream import StreamLayout, chain_starts_early, stream_layout
 @dataclass(frozen=True)
 class CycleReport:
     compute: int  # minibatch and parameters loaded -> all outputs ready
-    job: int  # first input beat -> last output beat, parameters streamed
+    job: int  # first input beat -> last output beat, parameters streamed (the output
+    # register slice's cycle included)
     job_reuse: int  # the same with the parameters already loaded
     ideal: float  # multiplications per job / multipliers instantiated
     layout: StreamLayout
@@ -62,7 +64,7 @@ def compute_cycles(plan: Plan) -> int:
 def cycle_report(plan: Plan) -> CycleReport:
     lay = stream_layout(plan)
     compute = compute_cycles(plan)
-    out = lay.status_beats + lay.result_beats
+    out = lay.status_beats + lay.result_beats + OUTPUT_LATENCY  # through the register slice
     job_reuse = lay.header_beats + lay.batch_beats + compute + out
     return CycleReport(
         compute=compute,

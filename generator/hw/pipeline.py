@@ -19,6 +19,9 @@ from typing import Any
 # fx_mul: registered inputs, the M register (the product), the registered output (rounded,
 # plus an addend: the DSP's C input). The operand multiplexers sit in the stage before it.
 MUL_LATENCY = 3
+# The m_axis register slice (axis_register): each output beat leaves one cycle after the
+# kernel forms it, so a job's last beat is one cycle later.
+OUTPUT_LATENCY = 1
 # Adder trees are balanced trees of registered 3-input adds: one carry chain a level.
 ADD_ARITY = 3
 
