@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
 from functools import cache
 from pathlib import Path
 
@@ -371,3 +372,20 @@ def test_axis_register(seed, p_valid, p_ready):
         assert taken == list(range(2, count))
         assert all(samples[c + 1]["m_tdata"] == data[c] for c in taken)
 
+
+@pytest.mark.parametrize(("top", "params", "message"), [
+    ("fx_mul", {"LATENCY": 4}, "fx_mul: LATENCY must be"),
+    ("add_tree", {"TERMS": 10, "LEVELS": 1}, "add_tree: LEVELS too small"),
+    ("pe_distributive", {"N": 5, "LEVELS": 0}, "N > 1 terms need an adder tree"),
+])
+def test_parameter_checks_report_errors(top, params, message, tmp_path):
+    """A module built with parameters it cannot work with says so when simulation starts
+    (the initial checks, which Verilator's lint, Yosys 0.23 and 0.71 accept: tests/test_rtl.py)."""
+    require_iverilog()
+    vvp = tmp_path / "a.vvp"
+    sets = [f"-P{top}.{k}={v}" for k, v in params.items()]
+    build = subprocess.run(["iverilog", "-g2012", "-s", top, *sets, "-o", str(vvp),
+                            *map(str, _sources("q4_12"))], capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run(["vvp", "-n", str(vvp)], capture_output=True, text=True, timeout=60)
+    assert message in run.stdout + run.stderr
