@@ -126,7 +126,7 @@ def _cmd_timing(args: argparse.Namespace) -> int:
     print(f"timing {design} on {tgt.part} ({args.target}): {timing.flow_text(tgt)}",
           flush=True)
     doc = timing.run_timing(design, args.target, modules=args.module, timeout=args.timeout,
-                            placer=args.placer, fresh=args.fresh,
+                            placer=args.placer, router=args.router, fresh=args.fresh,
                             progress=lambda s: print(s, flush=True))
     clock = doc["clock_mhz"]
     for key, u in doc["units"].items():
@@ -206,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "runs longer is recorded as a time-out)")
     p.add_argument("--placer", default="heap",
                    help="nextpnr placer: heap (default), sa or static")
+    p.add_argument("--router", default="router1",
+                   help="nextpnr router: router1 (default) or router2 (faster on congested "
+                        "units)")
     p.add_argument("--fresh", action="store_true",
                    help="time every unit again (by default a run keeps the units an earlier "
                         "run of the same design timed with the same tools)")

@@ -15,9 +15,10 @@ What is timed (each a *unit*):
   (:mod:`generator.emit.harness`: every input from a shift register, every output through
   registers into an XOR tree to one pin, so nothing is optimised away and the harness adds
   no logic on the module's paths);
-* a module still too big for the part is timed as lanes: with ``K = 1`` where the module
-  replicates K identical lanes (:data:`LANE_PARAMS`), otherwise each distinct module it
-  instantiates (with its own parameters), recursively. Each result says which it was.
+* a module still too big for the part is timed smaller: as one lane (kind ``lane``:
+  ``K = 1`` where the module replicates K identical lanes, :data:`LANE_PARAMS`), otherwise
+  as each distinct module it instantiates, with its own parameters (kind ``submodule``),
+  recursively. Each result says which it was and how it was reduced.
 
 A unit timed out of context has no paths across its boundary: those of the real design
 between modules are not timed. nextpnr's ``--report`` JSON gives Fmax, the utilisation and
@@ -412,7 +413,7 @@ def parse_report(doc: dict[str, Any], types: dict[str, str] | None = None,
 @dataclass
 class Unit:
     key: str
-    kind: str  # "whole", "module" or "lane"
+    kind: str  # "whole", "module" (of the top), "submodule" (inside one) or "lane" (K = 1)
     module: str  # Yosys name of the elaborated module (in ``mods``)
     hdlname: str
     params: dict[str, str]
@@ -444,7 +445,7 @@ def _children(unit: Unit, counts: dict[str, int], why: str) -> list[Unit]:
     out = []
     for child, n in sorted(m.children.items()):
         c = unit.mods[child]
-        out.append(Unit(_unit_key(c.hdlname, c.params), "lane", child, c.hdlname, c.params,
+        out.append(Unit(_unit_key(c.hdlname, c.params), "submodule", child, c.hdlname, c.params,
                         counts.get(child, n), f"{unit.where}.{m.first_instance[child]}",
                         f"one {c.hdlname} ({_describe_params(c.params) or 'no parameters'}) "
                         f"of {unit.hdlname}{why}", unit.mods))
@@ -458,8 +459,9 @@ Progress = Callable[[str], None]
 
 class _Flow:
     def __init__(self, design: Path, target: Target, timeout: float | None, placer: str,
-                 progress: Progress, only: list[str] | None):
+                 progress: Progress, only: list[str] | None, router: str = "router1"):
         self.design, self.target, self.timeout, self.placer = design, target, timeout, placer
+        self.router = router
         self.progress, self.only = progress, only
         self.man = read_manifest(design)
         self.out = design / "timing" / target.name
@@ -567,14 +569,15 @@ class _Flow:
     def place_and_route(self, unit: Unit, udir: Path, types: dict[str, str]) -> dict[str, Any]:
         cmd = [str(self.pnr), *self.target.device_args, "--json", "netlist.json",
                "--sdc", "clock.sdc", "--timing-allow-fail", "--lpf-allow-unconstrained",
-               "--placer", self.placer, "--seed", "1", "--report", "report.json"]
+               "--placer", self.placer, "--router", self.router, "--seed", "1",
+               "--report", "report.json"]
         (self.work / "report.json").unlink(missing_ok=True)
         code, seconds = _run(cmd, self.work, self.timeout, unit.key, udir / "nextpnr.log")
         flow = " ".join([self.target.pnr, *cmd[1:]]).replace(
             "netlist.json", "UNIT.json").replace("clock.sdc", str(
                 self.sdc.relative_to(self.design)))
         res: dict[str, Any] = {"pnr_command": flow, "placer": self.placer,
-                               "pnr_seconds": round(seconds, 1)}
+                               "router": self.router, "pnr_seconds": round(seconds, 1)}
         if code is None:
             res.update(status="timeout", detail=f"nextpnr did not finish within "
                                                 f"{self.timeout:g} s (--timeout)")
@@ -647,7 +650,7 @@ class _Flow:
                         self.push(sub, depth + 1)
             return
         if unit.key in self.earlier:
-            done[unit.key] = self.earlier[unit.key]
+            done[unit.key] = {**self.earlier[unit.key], **base}  # described as now
             self.progress(f"  {unit.key}: kept from the earlier run "
                           f"({_result_line(done[unit.key])})")
             return
@@ -676,7 +679,7 @@ class _Flow:
             return
         self.progress(f"  {unit.key}: {need['TRELLIS_COMB']} TRELLIS_COMB, "
                       f"{need['TRELLIS_FF']} FF, {need['MULT18X18D']} MULT18X18D "
-                      f"after {synth_s:.0f} s; nextpnr ({self.placer}) ...")
+                      f"after {synth_s:.0f} s; nextpnr ({self.placer}, {self.router}) ...")
         res = {**base, **self.place_and_route(unit, udir, types)}
         for f in ("netlist.json", "stat.json", "report.json", "harness.sv"):
             (self.work / f).unlink(missing_ok=True)
@@ -723,7 +726,8 @@ def meaning(u: dict[str, Any], clock: float, target: Target, device: str) -> str
     fmax = u["fmax_mhz"]
     cp = u.get("critical_path") or {}
     what = {"whole": "The whole design", "module": f"{u['module']} out of context",
-            "lane": f"A lane of {u['module']} out of context"}[u["kind"]]
+            "submodule": f"One {u['module']} out of context",
+            "lane": f"A lane of {u['module']} out of context"}.get(u["kind"], u["module"])
     verdict = (f"BELOW the {clock:g} MHz of clock_mhz ({100 * fmax / clock:.0f}%)"
                if fmax < clock else f"at or above the {clock:g} MHz of clock_mhz")
     return (f"{what} reaches {fmax:g} MHz on the {target.part}, {verdict}, its slowest "
@@ -745,7 +749,7 @@ def _result_line(u: dict[str, Any]) -> str:
 
 def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = None,
                timeout: float | None = None, placer: str = "heap", fresh: bool = False,
-               progress: Progress = print) -> dict[str, Any]:
+               router: str = "router1", progress: Progress = print) -> dict[str, Any]:
     """Time ``design`` on ``target`` (see the module docstring); writes
     timing/<target>/timing.json after every unit and returns its document.
 
@@ -756,7 +760,9 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
     tgt = check_target(target)
     if placer not in ("heap", "sa", "static"):
         raise ConfigError(f"unknown placer {placer!r}; allowed: heap, sa, static")
-    flow = _Flow(Path(design), tgt, timeout, placer, progress, modules)
+    if router not in ("router1", "router2"):
+        raise ConfigError(f"unknown router {router!r}; allowed: router1, router2")
+    flow = _Flow(Path(design), tgt, timeout, placer, progress, modules, router)
     flow.tools = tool_versions(flow.yosys, flow.pnr, flow.work)
     top = flow.man.get("top", TOP)
     mods = _cached_hierarchy(flow, top, progress)
