@@ -416,7 +416,7 @@ def _timing_blocks(timing: dict[str, Any], mhz: float) -> list[Any]:
             f"{target}/units/.")
         rows, notes = [], []
         for key, u in t.get("units", {}).items():
-            what = f"{u['kind']}: {u['how']}"
+            what = f"{u['kind']}: {u['how']}; at {u['where']}"
             if u.get("status") != "timed":
                 rows.append([key, what, u.get("status", "?"), "-", u.get("detail", ""), "-",
                              "-", "-"])

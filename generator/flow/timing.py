@@ -337,6 +337,10 @@ def _scope(cell: str, strip: str) -> str:
     return ".".join(parts[:-1]) or "(top)"
 
 
+def _label_top(scopes: list[str], label: str) -> list[str]:
+    return [label if s == "(top)" else s for s in scopes]
+
+
 def summarise_path(path: dict[str, Any], types: dict[str, str] | None = None,
                    strip: str = "") -> dict[str, Any]:
     """One critical path of nextpnr's report: its ends, logic and routing delay, and the
@@ -379,8 +383,9 @@ def summarise_path(path: dict[str, Any], types: dict[str, str] | None = None,
 
 
 def parse_report(doc: dict[str, Any], types: dict[str, str] | None = None,
-                 strip: str = "") -> dict[str, Any]:
-    """Fmax, utilisation and critical paths from nextpnr's ``--report`` JSON."""
+                 strip: str = "", top_scope: str = "(top)") -> dict[str, Any]:
+    """Fmax, utilisation and critical paths from nextpnr's ``--report`` JSON; cells of the
+    netlist's top module are in scope ``top_scope`` (the harness's, out of context)."""
     try:
         fmax = doc["fmax"]
         paths = doc.get("critical_paths", [])
@@ -396,6 +401,9 @@ def parse_report(doc: dict[str, Any], types: dict[str, str] | None = None,
     io = [summarise_path(p, types, strip) for p in paths if p not in clocked]
     for p in io:
         p.pop("cells", None)
+    for p in [crit, *io]:
+        if p:
+            p["scopes"] = _label_top(p["scopes"], top_scope)
     return {
         "clock_net": clock,
         "fmax_mhz": round(float(figures["achieved"]), 2),
@@ -588,7 +596,8 @@ class _Flow:
             return res
         doc = json.loads((self.work / "report.json").read_text(encoding="utf-8"))
         shutil.copyfile(self.work / "report.json", udir / "report.json")
-        res.update(status="timed", **parse_report(doc, types))
+        res.update(status="timed", **parse_report(
+            doc, types, top_scope="(top)" if unit.kind == "whole" else "(harness)"))
         return res
 
     def push(self, unit: Unit, depth: int) -> None:
