@@ -175,6 +175,7 @@ def test_hierarchy_estimate_and_lanes():
     (["timing", "{d}", "--target", "virtex"], "unknown timing target 'virtex'"),
     (["timing", "{d}", "--placer", "fast"], "unknown placer 'fast'"),
     (["timing", "{d}", "--router", "router9"], "unknown router 'router9'"),
+    (["timing", "{d}", "--module", "no_such_pe"], "--module 'no_such_pe': no such module"),
     (["timing", "{nodesign}"], "is not a generated design"),
 ])
 def test_cli_errors(tmp_path, args, message):

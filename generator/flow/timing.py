@@ -775,6 +775,11 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
     flow.tools = tool_versions(flow.yosys, flow.pnr, flow.work)
     top = flow.man.get("top", TOP)
     mods = _cached_hierarchy(flow, top, progress)
+    names = sorted({m.hdlname for m in mods.values()})
+    for name in modules or []:
+        if name != "whole" and name not in names and "-" not in name:
+            raise ConfigError(f"--module {name!r}: no such module in {design}; allowed: "
+                              f"whole, {', '.join(names)} (or a unit key of timing.json)")
     flow.counts = instance_counts(mods, top)
     old = {} if fresh else load_results(Path(design), flow.man["config_hash"]).get(target, {})
     keep = dict(old.get("units", {})) if modules else {}
