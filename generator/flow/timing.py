@@ -591,7 +591,9 @@ class _Flow:
                                                 f"{self.timeout:g} s (--timeout)")
             return res
         if code != 0 or not (self.work / "report.json").is_file():
-            res.update(status="failed", detail=f"nextpnr exit {code}; see "
+            why = (f"nextpnr was stopped by signal {-code} after {seconds:.0f} s"
+                   if code is not None and code < 0 else f"nextpnr exit {code}")
+            res.update(status="failed", detail=f"{why}; see "
                                                f"{(udir / 'nextpnr.log').relative_to(self.design)}")
             return res
         doc = json.loads((self.work / "report.json").read_text(encoding="utf-8"))
