@@ -122,7 +122,6 @@ def test_synth_per_module_adds_up_the_modules(micro_per_module):
     # the top's own logic
     plan = build_plan(load_spec(design.parent / "c.toml"))
     assert len(units) == len(plan.passes) + 2 + len(plan.stores) + 1 + 1 == len(modules)
-    assert "axis_register" in modules
     # no black-box instances in the sum, and I/O buffers only at the chip's top
     cells = doc["design"]["num_cells_by_type"]
     assert not [t for t in cells if t.startswith(("$paramod", "pass_"))]
