@@ -272,11 +272,13 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     return res
 
 
-def load_results(design: Path, config_hash: str) -> dict[str, dict[str, Any]]:
-    """Stored synthesis results of the design whose config hash matches, by target."""
+def load_stored(design: Path, folder: str, targets, name: str,
+                config_hash: str) -> dict[str, dict[str, Any]]:
+    """``design/folder/<target>/name`` of every target, where it is a JSON object made for
+    ``config_hash`` (stale, damaged or foreign files are skipped), by target."""
     out: dict[str, dict[str, Any]] = {}
-    for target in TARGETS:
-        path = design / "synth" / target / "resources.json"
+    for target in targets:
+        path = design / folder / target / name
         if not path.is_file():
             continue
         try:
@@ -286,6 +288,11 @@ def load_results(design: Path, config_hash: str) -> dict[str, dict[str, Any]]:
         if isinstance(res, dict) and res.get("config_hash") == config_hash:
             out[target] = res
     return out
+
+
+def load_results(design: Path, config_hash: str) -> dict[str, dict[str, Any]]:
+    """Stored synthesis results of the design whose config hash matches, by target."""
+    return load_stored(design, "synth", TARGETS, "resources.json", config_hash)
 
 
 def merge_into_manifest(design: Path) -> dict[str, Any]:

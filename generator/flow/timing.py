@@ -51,6 +51,8 @@ from generator.hw.design import TOP
 from generator.hw.devices import DEVICES
 from generator.hw.manifest import read_manifest
 
+from . import synth
+
 
 @dataclass(frozen=True)
 class Target:
@@ -850,18 +852,7 @@ def _finish(flow: _Flow, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
 
 def load_results(design: Path, config_hash: str) -> dict[str, dict[str, Any]]:
     """Stored timing results of the design whose config hash matches, by target."""
-    out: dict[str, dict[str, Any]] = {}
-    for target in TARGETS:
-        path = design / "timing" / target / "timing.json"
-        if not path.is_file():
-            continue
-        try:
-            res = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        if res.get("config_hash") == config_hash:
-            out[target] = res
-    return out
+    return synth.load_stored(design, "timing", TARGETS, "timing.json", config_hash)
 
 
 def merge_into_manifest(design: Path) -> dict[str, Any]:
