@@ -51,7 +51,8 @@ def _sources(fmt: str) -> tuple[Path, ...]:
     out = ROOT / fmt / "rtl"
     out.mkdir(parents=True, exist_ok=True)
     names = ["fx_mul.sv", "fx_sat.sv", "add_tree.sv", "pe_distributive.sv", "pe_collective.sv",
-             "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv", "axis_register.sv"]
+             "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv", "axis_register.sv", "weight_bank.sv",
+             "sample_buffer.sv"]
     for name in names:
         (out / name).write_text(files[name])
     return tuple(out / name for name in names)
@@ -233,12 +234,17 @@ def test_pe_collective(fmt, m, k, length):
     [(5, 3, 2, 0, 1, 0), (4, 7, 3, 1, 2, 3), (2, 2, 2, 0, 8, 5), (1, 5, 1, 0, 3, 7),
      (5, 1, 2, 0, 1, 2), (5, 12, 5, 1, 4, 0), (3, 2, 4, 0, 1, 0),
      # more than a read-out block (64 words, or 32 beats of 3): the store shifts
-     (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5)],
+     (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
+     # the RAM form with beats that start inside a group and wrap round the lanes
+     (7, 3, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 2, 3, 0, 5, 9)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
     """Two jobs: the first one's read-out is cut short after half its beats (as by a
     reset), the second is read in full, each beat held for a random number of cycles
-    before rd_next. Groups arrive in order with random gaps."""
+    before rd_next. Groups arrive in order with random gaps; the read-out starts on the
+    third cycle after the last update (as the top's status beat guarantees), with
+    rd_rewind high until then. Row groups of more than one group and a beat no wider
+    than a group use the RAM form, the others the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
     batch = 3
@@ -249,7 +255,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
     beats = math.ceil((offset + rows * cols) / words) + 1
     idle = {"upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0, "rd_beat": 0,
-            "rd_next": 0, "rd_in": 0}
+            "rd_next": 0, "rd_rewind": 1, "rd_in": 0}
     cycles: list[dict[str, int]] = []
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
 
@@ -271,12 +277,13 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
         # Read the beats in order from 0, the store's elements being result words
         # offset.., the other lanes coming from rd_in.
         results = list(nx.sat(acc, n).reshape(-1))
+        cycles.extend([idle] * 2)
         for b in range(read_beats):
             incoming = [int(v) for v in _raw(n, rng, words)]
             want = [results[b * words + j - offset]
                     if 0 <= b * words + j - offset < rows * cols else incoming[j]
                     for j in range(words)]
-            beat = idle | {"rd_beat": b, "rd_in": _pack(incoming, w_)}
+            beat = idle | {"rd_beat": b, "rd_rewind": 0, "rd_in": _pack(incoming, w_)}
             for _ in range(int(rng.integers(1, 3))):
                 checks.append((len(cycles), want))
                 cycles.append(beat)
@@ -290,8 +297,90 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
               "BEAT_WIDTH": max(1, math.ceil(math.log2(beats)))}
     samples = _run("q4_12", "grad_store", params, {"cycles": cycles, "outputs": ["rd_out"]})
     for i, want in checks:
-        # rd_out is combinational: a sample shows the previous cycle's inputs
+        # a sample shows the outputs after the cycle's inputs and clock edge
         got = _unpack(samples[i + 1]["rd_out"], words, w_)
+        np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
+
+
+@pytest.mark.parametrize(
+    ("rows", "cols", "k", "col0", "ncols", "words", "offset"),
+    [(5, 3, 2, 0, 3, 1, 0), (4, 5, 3, 3, 2, 1, 7), (7, 4, 3, 0, 4, 4, 6), (6, 5, 2, 1, 3, 8, 13),
+     (9, 2, 4, 0, 2, 8, 3), (3, 6, 3, 0, 6, 16, 1), (8, 3, 8, 0, 3, 2, 5), (10, 7, 1, 2, 5, 4, 2)],
+)
+def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
+    """Two parameter sections with random gaps between beats (the second only after a
+    rewind, as the next job's), each followed by reads of random groups: every group reads
+    its K rows' columns col0 .. col0+ncols-1 the cycle after rd_group names it, and the
+    rows past the matrix's end read zero. The matrix sits at word ``offset`` of a section
+    whose other words are random too."""
+    n = FORMATS["q4_12"]
+    w_ = n.width
+    groups = math.ceil(rows / k)
+    section = offset + rows * cols + int(words * 1.5)
+    beats = math.ceil(section / words)
+    rng = np.random.default_rng(rows * 100 + cols * 10 + k + offset)
+    idle = {"wr_en": 0, "wr_rewind": 1, "wr_beat": 0, "wr_data": 0, "rd_group": 0}
+    cycles: list[dict[str, int]] = []
+    checks: list[tuple[int, np.ndarray]] = []
+
+    def load_and_read() -> None:
+        values = _raw(n, rng, beats * words)
+        matrix = values[offset:offset + rows * cols].reshape(rows, cols)
+        cycles.extend([idle] * 2)
+        for b in range(beats):
+            for _ in range(int(rng.integers(0, 2))):
+                cycles.append(idle | {"wr_rewind": 0})   # tvalid low between beats
+            cycles.append(idle | {"wr_en": 1, "wr_rewind": 0, "wr_beat": b,
+                                  "wr_data": _pack(values[b * words:(b + 1) * words], 32)})
+        cycles.extend([idle] * 2)
+        padded = np.zeros((groups * k, cols), dtype=np.int64)
+        padded[:rows] = matrix
+        for g in [int(x) for x in rng.integers(0, groups, size=2 * groups)] + [groups - 1]:
+            checks.append((len(cycles), padded[g * k:(g + 1) * k, col0:col0 + ncols].reshape(-1)))
+            cycles.append(idle | {"rd_group": g})
+
+    load_and_read()
+    load_and_read()
+    params = {"ROWS": rows, "COLS": cols, "K": k, "COL0": col0, "NCOLS": ncols, "WIDTH": w_,
+              "WORDS": words, "OFFSET": offset,
+              "GROUP_WIDTH": max(1, math.ceil(math.log2(groups))),
+              "BEAT_WIDTH": max(1, math.ceil(math.log2(beats)))}
+    samples = _run("q4_12", "weight_bank", params, {"cycles": cycles, "outputs": ["rd_w"]})
+    for i, want in checks:
+        got = _unpack(samples[i + 1]["rd_w"], k * ncols, w_)
+        np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
+
+
+@pytest.mark.parametrize(("batch", "groups", "lanes"),
+                         [(8, 18, 6), (3, 5, 2), (1, 4, 3), (5, 1, 1)])
+def test_sample_buffer(batch, groups, lanes):
+    """A producer writes every (sample, group) of a job in order, a consumer then reads them
+    back in a random order, each the cycle after naming it, and a second job overwrites
+    the first."""
+    n = FORMATS["q4_12"]
+    w_ = n.width
+    sw = max(1, math.ceil(math.log2(batch + 1)))
+    gw = max(1, math.ceil(math.log2(groups)))
+    rng = np.random.default_rng(batch * 100 + groups * 10 + lanes)
+    idle = {"wr_en": 0, "wr_sample": 0, "wr_group": 0, "wr_data": 0, "rd_sample": 0,
+            "rd_group": 0}
+    cycles: list[dict[str, int]] = []
+    checks: list[tuple[int, np.ndarray]] = []
+    for _job in range(2):
+        data = _raw(n, rng, (batch, groups, lanes))
+        order = [(b, g) for b in range(batch) for g in range(groups)]
+        for b, g in order:
+            cycles.append(idle | {"wr_en": 1, "wr_sample": b, "wr_group": g,
+                                  "wr_data": _pack(data[b, g], w_)})
+        for i in rng.permutation(len(order)):
+            b, g = order[i]
+            checks.append((len(cycles), data[b, g]))
+            cycles.append(idle | {"rd_sample": b, "rd_group": g})
+    params = {"BATCH": batch, "GROUPS": groups, "LANES": lanes, "WIDTH": w_,
+              "SAMPLE_WIDTH": sw, "GROUP_WIDTH": gw}
+    samples = _run("q4_12", "sample_buffer", params, {"cycles": cycles, "outputs": ["rd_data"]})
+    for i, want in checks:
+        got = _unpack(samples[i + 1]["rd_data"], lanes, w_)
         np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
 
 

@@ -44,6 +44,8 @@ _FIXED = [
     ("pe_outer", "outer-product processing element of the weight gradients"),
     ("grad_store", "gradient accumulator register file, read out by beat"),
     ("load_buffer", "input buffer of the parameters and the minibatch"),
+    ("weight_bank", "weight rows in lane memories, written from the stream, read by group"),
+    ("sample_buffer", "streamed values kept for a later pass, in block RAM"),
     ("pass_sequencer", "sample and group sequencer of one pass"),
     ("axis_register", "AXI4-Stream register slice (skid buffer)"),
 ]
@@ -93,6 +95,10 @@ class _PassView:
         self.operands: list[dict[str, Any]] = []
         self.rows: dict[tuple[str, int], dict[str, Any]] = {}
         self.grads: list[dict[str, Any]] = []
+        self.banks: list[dict[str, Any]] = []
+        self.rams = ram_buffers(plan)
+        self.ram_reads: list[dict[str, Any]] = []
+        self.ram_write: dict[str, Any] | None = None
         self.description: list[str] = []
         self._build()
 
@@ -147,8 +153,28 @@ class _PassView:
                               "segments": segs, "what": what, "comment": f"{tag}: {what}"})
         return wire
 
-    def _tap(self, tap: WeightTap) -> dict[str, Any]:
+    def _ram_read(self, name: str, stage: int) -> str:
+        """The K words of (sample, group) at ``stage`` of a block-RAM buffer, read a cycle
+        ahead: the wire holding them."""
+        port = _port(name, "buf_")
+        if all(r["port"] != port for r in self.ram_reads):  # one read port per buffer
+            self.ram_reads.append({"port": port, "stage": stage, "ahead": stage - 1,
+                                   "wire": f"{port}_rdata"})
+        return f"{port}_rdata"
+
+    def _tap(self, tap: WeightTap, inner: int, stage: int) -> dict[str, Any]:
         rows, cols = param_shapes(self.plan.spec)[tap.matrix]
+        if tap.by == "row" and self.plan.spec.hardware.stream_words <= self.p.k * cols:
+            # rows read K at a time: a bank of lane memories (weight_bank.sv), read one
+            # cycle ahead of the stage, when a beat writes each lane at most once
+            name = f"bank{len(self.banks)}"
+            ahead = "issue_next_group" if stage == 0 else f"s{stage - 1}_group"
+            bank = {"name": name, "matrix": tap.matrix, "rows": rows, "cols": cols,
+                    "col0": tap.col0, "ncols": inner, "stage": stage, "ahead": ahead,
+                    "offset": param_offsets(self.plan.spec)[tap.matrix]}
+            self.banks.append(bank)
+            return {"by": "bank", "bank": bank, "matrix": tap.matrix, "col0": tap.col0,
+                    "cols": cols}
         port = self._weight(tap.matrix)
         if tap.by == "col" and (tap.col0 > 0 or tap.col0 + self.p.length < cols):
             last = tap.col0 + self.p.length - 1
@@ -162,7 +188,7 @@ class _PassView:
         x = self._operand(dot.x, self.timing.issue, f"{tag}_x")
         what = "rows" if dot.tap.by == "row" else "columns"
         return {
-            "n": dot.n, "x": x, "tap": self._tap(dot.tap),
+            "n": dot.n, "x": x, "tap": self._tap(dot.tap, dot.n, self.timing.issue),
             "bias": self._weight(dot.bias) if dot.bias else None,
             "bias_padded": _zero_pad(_port(dot.bias, "w_"), self.pad_words) if dot.bias else None,
             "acc_width": _acc_width(dot.n + 1, self.pw),
@@ -186,14 +212,22 @@ class _PassView:
         self.source = self._dot(p.source, "source") if p.source else None
         self.mask_dot = self._dot(p.mask_dot, "mask") if p.mask_dot else None
         t = self.timing
-        self.mask_buffer = self._row(p.mask_buffer, t.stream, p.length) if p.mask_buffer else None
-        self.store = self._buffer(p.store) if p.store else None
+        self.mask_buffer = self.mask_ram = None
+        if p.mask_buffer in self.rams:
+            self.mask_ram = self._ram_read(p.mask_buffer, t.stream)
+        elif p.mask_buffer:
+            self.mask_buffer = self._row(p.mask_buffer, t.stream, p.length)
+        self.store = None
+        if p.store in self.rams:
+            self.ram_write = {"port": _port(p.store, "buf_"), "stage": t.stream}
+        elif p.store:
+            self.store = self._buffer(p.store)
         self.stride = p.groups * p.k
         self.collective = None
         if p.collective:
             c = p.collective
             self.collective = {
-                "m": c.m, "tap": self._tap(c.tap), "stored": p.collective_stored,
+                "m": c.m, "tap": self._tap(c.tap, c.m, t.stream), "stored": p.collective_stored,
                 "out": self._buffer(c.out) if p.collective_stored else None,
                 "bias": self._weight(c.bias) if c.bias else None, "relu_in": c.relu_in,
                 "acc_width": _acc_width(p.length + 1, self.pw),
@@ -211,10 +245,17 @@ class _PassView:
         for o in p.outer_ks:
             d = self._operand(o.d, t.stream, _port(o.grad.removeprefix(GRAD), "d_"))
             dc = self.operands[-1]["what"]
-            x = self._operand(o.x, t.stream, _port(o.grad.removeprefix(GRAD), "xs_"))
-            xc = self.operands[-1]["what"]
+            x_ram = None
+            if len(o.x) == 1 and o.x[0].buffer in self.rams:
+                seg = o.x[0]
+                x_ram = {"wire": self._ram_read(seg.buffer, t.stream), "relu": seg.relu}
+                x, xc = None, f"ReLU({seg.buffer})" if seg.relu else seg.buffer
+            else:
+                x = self._operand(o.x, t.stream, _port(o.grad.removeprefix(GRAD), "xs_"))
+                xc = self.operands[-1]["what"]
             prefix = self._grad(o.grad, _op_len(o.d) * k, self.pw)
-            self.outer_ks.append({"prefix": prefix, "d": d, "x": x, "rows": _op_len(o.d),
+            self.outer_ks.append({"prefix": prefix, "d": d, "x": x, "x_ram": x_ram,
+                                  "rows": _op_len(o.d),
                                   "comment": f"{o.grad}[:, l] += {dc} x {xc}[l]"})
         self.bias = []
         for o in p.bias:
@@ -267,6 +308,22 @@ class _PassView:
         if self.deps:
             decls.append((f"output wire [{sw - 1}:0]                 sample", None))
         decls.append((f"output wire [{sw - 1}:0]                 done_count", None))
+        if self.banks:
+            decls += [("input  wire                        prm_wr_en", None),
+                      ("input  wire                        prm_wr_rewind", None),
+                      ("input  wire [BEAT_WIDTH-1:0]     prm_wr_beat", None),
+                      ("input  wire [WORDS*32-1:0]       prm_wr_data", None)]
+        kw, gw = self.k * self.w, self.group_width
+        if self.ram_write:
+            port = self.ram_write["port"]
+            decls += [(f"output wire                        {port}_we", None),
+                      (f"output wire [{sw - 1}:0]                 {port}_wsample", None),
+                      (f"output wire [{gw - 1}:0]                 {port}_wgroup", None),
+                      (f"output wire [{kw - 1}:0]               {port}_wdata", None)]
+        for r in self.ram_reads:
+            decls += [(f"output wire [{sw - 1}:0]                 {r['port']}_rsample", None),
+                      (f"output wire [{gw - 1}:0]                 {r['port']}_rgroup", None),
+                      (f"input  wire [{kw - 1}:0]               {r['port']}_rdata", None)]
         for w in self.weights_list:
             waive = f"{w['port']}: {w['partial']}" if w["partial"] else None
             decls.append((f"input  wire [{w['words']}*WIDTH-1:0] {w['port']}", waive))
@@ -294,8 +351,11 @@ class _PassView:
             "sample_width": self.sample_width, "group_width": self.group_width,
             "q_group_width": self.q_group_width, "stages": self.stages, "deps": self.deps,
             "weights": self.weights_list, "reads": self.reads_list, "owns": self.owns_list,
-            "grads": self.grads, "operands": self.operands, "source": self.source,
-            "mask_dot": self.mask_dot, "mask_buffer": self.mask_buffer, "store": self.store,
+            "grads": self.grads, "banks": self.banks, "operands": self.operands,
+            "source": self.source,
+            "mask_dot": self.mask_dot, "mask_buffer": self.mask_buffer,
+            "mask_ram": self.mask_ram, "store": self.store, "ram_write": self.ram_write,
+            "ram_reads": self.ram_reads,
             "stride": self.stride, "pad_words": self.pad_words, "ports": self.ports(),
             "rows": list(self.rows.values()),
             "collective": self.collective, "outer_sk": self.outer_sk, "outer_ks": self.outer_ks,
@@ -307,6 +367,55 @@ def _ce(first: int, registers: int) -> str:
     """The clock enables of a multiplier whose inputs are taken at stage ``first``: the
     post flags of its ``registers`` stages, the last one first."""
     return "{" + ", ".join(f"s{first + j}_post" for j in reversed(range(registers))) + "}"
+
+
+def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
+    """The buffers kept in block RAM (sample_buffer.sv): a pass's streamed values that one
+    other pass, grouped alike (same K and length), reads only a group at a time at one
+    stage past its issue stage: as its ReLU mask and as the stream-indexed input of an
+    outer product. Name -> {"owner", "reader", "stage"}; the other buffers are registers."""
+    out: dict[str, dict[str, Any]] = {}
+    for owner in plan.passes:
+        name = owner.store
+        if name is None:
+            continue
+        readers = [q for q in plan.passes if name in buffers_read(q)]
+        if len(readers) != 1 or readers[0] is owner:
+            continue
+        r = readers[0]
+        t = r.timing
+        if r.k != owner.k or r.length != owner.length or t.stream < 1 or t.mask != t.stream:
+            continue
+        whole = [o for o in r.outer_ks
+                 if len(o.x) == 1 and o.x[0].buffer == name and o.x[0].start == 0
+                 and o.x[0].length == plan.buffers[name].length]
+        other = [seg for dot in (r.source, r.mask_dot) if dot for seg in dot.x
+                 if seg.buffer == name]
+        other += [seg for o in r.outer_sk for seg in o.x if seg.buffer == name]
+        other += [seg for o in r.outer_ks for seg in o.d if seg.buffer == name]
+        other += [seg for o in r.outer_ks if o not in whole for seg in o.x
+                  if seg.buffer == name]
+        if other or any(name in post.ins for post in r.post):
+            continue
+        if r.mask_buffer != name and not whole:
+            continue
+        out[name] = {"owner": owner.name, "reader": r.name, "stage": t.stream}
+    return out
+
+
+def beat_width(plan: Plan) -> int:
+    """Bits of the top's beat index: it counts the beats of the longest stream section."""
+    lay = cycle_report(plan).layout
+    return _clog2(max(lay.param_beats, lay.batch_beats, lay.status_beats, lay.result_beats))
+
+
+def param_offsets(spec) -> dict[str, int]:
+    """Each parameter tensor's first word in the parameter section (the stream order)."""
+    offsets, offset = {}, 0
+    for key, shape in param_shapes(spec).items():
+        offsets[key] = offset
+        offset += math.prod(shape)
+    return offsets
 
 
 def buffer_stride(plan: Plan, name: str) -> int:
@@ -377,7 +486,8 @@ def render(design: Design) -> dict[str, str]:
 
     views = [_PassView(plan, p) for p in plan.passes]
     for v in views:
-        emit(v.module, "pass.sv.j2", f"{v.summary} of the PE chain", p=v.context())
+        emit(v.module, "pass.sv.j2", f"{v.summary} of the PE chain", p=v.context(),
+             words=spec.hardware.stream_words, beat_width=beat_width(plan))
 
     emit(design.top, "top.sv.j2", "top level: AXI4-Stream job interface and the PE chain",
          top=design.top, **_top_context(plan, views))
@@ -389,18 +499,39 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
     rep = cycle_report(plan)
     lay = rep.layout
     words = lay.words_per_beat
-    weights, offset = [], 0
+    # The tensors some pass reads whole (biases, matrices read by columns) are held in load
+    # buffers, one per run of consecutive such tensors; the others live in weight banks.
+    read = {w["port"] for v in views for w in v.weights_list}
+    weights: list[dict[str, Any]] = []
+    param_buffers: list[dict[str, Any]] = []
+    offsets = param_offsets(spec)
     for key, shape in param_shapes(spec).items():
-        size = math.prod(shape)
-        weights.append({"port": _port(key, "w_"), "offset": offset, "words": size,
-                        "comment": f"{key} {'x'.join(map(str, shape))}"})
-        offset += size
+        if _port(key, "w_") not in read:
+            continue
+        first, size = offsets[key], math.prod(shape)
+        run = param_buffers[-1] if param_buffers else None
+        if run is None or run["end"] != first:
+            run = {"name": f"params{len(param_buffers)}", "begin": first, "end": first,
+                   "tensors": []}
+            param_buffers.append(run)
+        run["end"] = first + size
+        run["tensors"].append(key)
+        weights.append({"port": _port(key, "w_"), "buffer": run["name"], "words": size,
+                        "first": first, "comment": f"{key} {'x'.join(map(str, shape))}"})
+    for run in param_buffers:
+        run["first_beat"] = run["begin"] // words
+        run["beats"] = -(-run["end"] // words) - run["first_beat"]
+    for w in weights:
+        run = next(r for r in param_buffers if r["name"] == w["buffer"])
+        w["offset"] = w["first"] - run["first_beat"] * words
     batch_buffers, offset = [], 0
     for name in ("s", "a", "y"):
         length = plan.buffers[name].length
         batch_buffers.append({"port": _port(name, "buf_"), "offset": offset, "length": length})
         offset += spec.batch * length
-    exported = {port for reads in plan_reads(plan) for port in reads}
+    rams = ram_buffers(plan)
+    exported = {port for reads in plan_reads(plan) for port in reads} \
+        - {_port(name, "buf_") for name in rams}
     buffers = [{"port": _port(b.name, "buf_"), "length": b.length,
                 "stride": buffer_stride(plan, b.name)}
                for b in plan.buffers.values() if _port(b.name, "buf_") in exported]
@@ -424,18 +555,26 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
     status_words = ["{28'd0, status}", "compute_cycles"]
     status_beats = [[(j, status_words[b * words + j]) for j in range(words)
                      if b * words + j < STATUS_WORDS] for b in range(lay.status_beats)]
-    beats = max(lay.param_beats, lay.batch_beats, lay.status_beats, lay.result_beats)
     return {
         "actor_sizes": " -> ".join(map(str, spec.actor_sizes)),
         "critic_sizes": " -> ".join(map(str, spec.critic_sizes)),
         "numeric": n.describe(), "words": words, "layout": lay,
         "param_words": plan.param_words, "batch_words": plan.batch_words,
-        "result_words": plan.result_words, "beat_width": _clog2(beats),
-        "weights": weights, "batch_buffers": batch_buffers, "buffers": buffers,
+        "result_words": plan.result_words, "beat_width": beat_width(plan),
+        "rams": [_ram_context(plan, name, info) for name, info in rams.items()],
+        "weights": weights, "param_buffers": param_buffers, "batch_buffers": batch_buffers,
+        "buffers": buffers,
         "passes": [v.context() for v in views], "stores": stores,
         "status_beats": status_beats, "status_codes": _status_localparams(),
         "early_start": chain_starts_early(plan),
     }
+
+
+def _ram_context(plan: Plan, name: str, info: dict[str, Any]) -> dict[str, Any]:
+    owner = next(p for p in plan.passes if p.name == info["owner"])
+    return {"port": _port(name, "buf_"), "name": name, "owner": info["owner"],
+            "reader": info["reader"], "groups": owner.groups, "lanes": owner.k,
+            "sample_width": _clog2(plan.spec.batch + 1), "group_width": _clog2(owner.groups)}
 
 
 def _status_localparams(indent: int = 21, width: int = 100) -> str:

@@ -341,9 +341,12 @@ def _sections(design: Design, man: dict[str, Any], tl: dict[str, Any] | None
                   r["ff"], f"{r['bram']:g} {r['bram_unit']}", r.get("lutram", "-"),
                   f"{r['yosys']}: {r['flow']}"] for t, r in sorted(ys.items())]
         blocks += ["Measured by Yosys (python -m generator synth; counts from stat -json, "
-                   "stored in synth/TARGET/stat.json). The storage is flip-flops today (the "
-                   "passes read whole weight rows a cycle, the gradient stores move every "
-                   "word on an update), so block RAM stays at zero. A per-module flow "
+                   "stored in synth/TARGET/stat.json). The weight matrices read by rows and the "
+                   "row-grouped gradient accumulators are lane memories of about 32 words "
+                   "(LUT RAM: counted in LUT and LUTRAM, not BRAM); the buffers a later pass "
+                   "reads a group at a time are block RAM; biases, matrices read by columns, "
+                   "the minibatch and the small buffers are registers "
+                   "(docs/architecture.md, Storage). A per-module flow "
                    "synthesises each module the top instantiates on its own and adds up "
                    "the counts (synth/TARGET/units/ has each module's), with no "
                    "optimisation across those boundaries.",
