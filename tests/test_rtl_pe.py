@@ -254,7 +254,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     lanes = rows * k if by_col else k * cols
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
     beats = math.ceil((offset + rows * cols) / words) + 1
-    idle = {"upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0, "rd_beat": 0,
+    idle = {"upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0,
             "rd_next": 0, "rd_rewind": 1, "rd_in": 0}
     cycles: list[dict[str, int]] = []
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
@@ -283,7 +283,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
             want = [results[b * words + j - offset]
                     if 0 <= b * words + j - offset < rows * cols else incoming[j]
                     for j in range(words)]
-            beat = idle | {"rd_beat": b, "rd_rewind": 0, "rd_in": _pack(incoming, w_)}
+            beat = idle | {"rd_rewind": 0, "rd_in": _pack(incoming, w_)}
             for _ in range(int(rng.integers(1, 3))):
                 checks.append((len(cycles), want))
                 cycles.append(beat)

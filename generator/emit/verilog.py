@@ -537,20 +537,18 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
                for b in plan.buffers.values() if _port(b.name, "buf_") in exported]
     pw = 2 * n.width - n.frac_bits
     stores = []
-    for i, st in enumerate(plan.stores):
+    for st in plan.stores:
         prefix = _port(st.key.removeprefix(GRAD), "g_")
         key = parse_key(st.key)
         outer = key is not None and key.is_weight
         term_width = pw if outer else n.width
         span = st.cols if st.by_col else st.rows
         lanes = st.rows * st.k if st.by_col else st.k * st.cols
-        nxt = (_port(plan.stores[i + 1].key.removeprefix(GRAD), "g_") + "_out"
-               if i + 1 < len(plan.stores) else "chain_end")
         stores.append({
             "key": st.key, "prefix": prefix, "rows": st.rows, "cols": st.cols, "k": st.k,
             "by_col": int(st.by_col), "term_width": term_width, "lanes": lanes,
             "acc_width": _acc_width(st.terms, term_width),
-            "group_width": _clog2(math.ceil(span / st.k)), "next": nxt,
+            "group_width": _clog2(math.ceil(span / st.k)),
         })
     status_words = ["{28'd0, status}", "compute_cycles"]
     status_beats = [[(j, status_words[b * words + j]) for j in range(words)
