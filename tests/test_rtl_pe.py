@@ -355,7 +355,7 @@ def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
                          [(8, 18, 6), (3, 5, 2), (1, 4, 3), (5, 1, 1)])
 def test_sample_buffer(batch, groups, lanes):
     """A producer writes every (sample, group) of a job in order, a consumer then reads them
-    back in a random order, each the cycle after naming it, and a second job overwrites
+    back in a random order, each two cycles after naming it, and a second job overwrites
     the first."""
     n = FORMATS["q4_12"]
     w_ = n.width
@@ -379,8 +379,8 @@ def test_sample_buffer(batch, groups, lanes):
     params = {"BATCH": batch, "GROUPS": groups, "LANES": lanes, "WIDTH": w_,
               "SAMPLE_WIDTH": sw, "GROUP_WIDTH": gw}
     samples = _run("q4_12", "sample_buffer", params, {"cycles": cycles, "outputs": ["rd_data"]})
-    for i, want in checks:
-        got = _unpack(samples[i + 1]["rd_data"], lanes, w_)
+    for i, want in checks:   # two registers: the read's and the output register
+        got = _unpack(samples[i + 2]["rd_data"], lanes, w_)
         np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
 
 

@@ -154,11 +154,11 @@ class _PassView:
         return wire
 
     def _ram_read(self, name: str, stage: int) -> str:
-        """The K words of (sample, group) at ``stage`` of a block-RAM buffer, read a cycle
-        ahead: the wire holding them."""
+        """The K words of (sample, group) at ``stage`` of a block-RAM buffer, named
+        RAM_AHEAD cycles ahead: the wire holding them."""
         port = _port(name, "buf_")
         if all(r["port"] != port for r in self.ram_reads):  # one read port per buffer
-            self.ram_reads.append({"port": port, "stage": stage, "ahead": stage - 1,
+            self.ram_reads.append({"port": port, "stage": stage, "ahead": stage - RAM_AHEAD,
                                    "wire": f"{port}_rdata"})
         return f"{port}_rdata"
 
@@ -369,10 +369,13 @@ def _ce(first: int, registers: int) -> str:
     return "{" + ", ".join(f"s{first + j}_post" for j in reversed(range(registers))) + "}"
 
 
+RAM_AHEAD = 2  # a sample buffer's read latency: the read register and the output register
+
+
 def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
     """The buffers kept in block RAM (sample_buffer.sv): a pass's streamed values that one
-    other pass, grouped alike (same K and length), reads only a group at a time at one
-    stage past its issue stage: as its ReLU mask and as the stream-indexed input of an
+    other pass, grouped alike (same K and length), reads only a group at a time at a stage
+    RAM_AHEAD or more past its issue stage: as its ReLU mask and as the stream-indexed input of an
     outer product. Name -> {"owner", "reader", "stage"}; the other buffers are registers."""
     out: dict[str, dict[str, Any]] = {}
     for owner in plan.passes:
@@ -384,7 +387,8 @@ def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
             continue
         r = readers[0]
         t = r.timing
-        if r.k != owner.k or r.length != owner.length or t.stream < 1 or t.mask != t.stream:
+        if r.k != owner.k or r.length != owner.length or t.stream < RAM_AHEAD \
+                or t.mask != t.stream:
             continue
         whole = [o for o in r.outer_ks
                  if len(o.x) == 1 and o.x[0].buffer == name and o.x[0].start == 0
