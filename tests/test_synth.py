@@ -36,6 +36,17 @@ def test_classify_counts_cells_by_kind():
     assert (cv["dsp"], cv["lut"], cv["ff"], cv["bram"]) == (2 + 2 + 1, 6, 6, 1)
 
 
+def test_lut_need_counts_the_lut_ram_sites():
+    """A LUT RAM occupies LUT sites the LUT1-LUT6 count leaves out: a fit on LUTs must
+    count them (RAM32M: a SLICEM's four LUTs; an MLAB: a LAB of ten ALMs)."""
+    from generator.flow.resources import lut_need
+
+    xc7 = {"lut": 100, "cells": {"LUT6": 100, "RAM32M": 10, "RAM64X1D": 3, "SRL16E": 2}}
+    assert lut_need("xc7", xc7) == 100 + 40 + 6 + 2
+    assert lut_need("cyclonev", {"lut": 50, "cells": {"MISTRAL_MLAB": 2}}) == 90
+    assert lut_need("xc7", {"lut": 7}) == 7  # no cell counts: the LUTs alone
+
+
 def test_read_stat_rejects_text_output(tmp_path):
     from generator.contract.errors import ConfigError
 

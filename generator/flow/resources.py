@@ -29,17 +29,37 @@ RESOURCES = ("dsp", "lut", "ff", "bram")
 
 STRATIX_V_METHOD = {
     "dsp": "plan estimate: multipliers x DSP blocks per multiply (Stratix V Table 11)",
-    "lut": "Cyclone V ALUTs measured by Yosys (same ALM architecture); ALMs >= ALUTs / 2",
+    "lut": "Cyclone V ALUTs measured by Yosys (same ALM architecture), 20 per MLAB (LUT RAM); "
+           "ALMs >= ALUTs / 2",
     "ff": "Cyclone V registers measured by Yosys (same ALM architecture: four an ALM)",
     "bram": "Cyclone V M10K blocks measured by Yosys; an M10K's contents fit one M20K",
 }
 UNITS = {
     "stratix-v": {"dsp": "variable-precision DSP blocks", "lut": "ALUTs", "ff": "registers",
                   "bram": "M20K"},
-    "xc7": {"dsp": "DSP48E1", "lut": "LUT6", "ff": "flip-flops", "bram": "RAMB36"},
+    "xc7": {"dsp": "DSP48E1", "lut": "LUT6, with the LUT RAMs' sites", "ff": "flip-flops",
+            "bram": "RAMB36"},
     "cyclonev": {"dsp": "variable-precision DSP blocks", "lut": "ALUTs", "ff": "registers",
                  "bram": "M10K"},
 }
+
+
+# LUT sites a LUT-RAM or shift-register cell occupies: xc7 (7 Series CLB guide, UG474: a
+# RAM32M/RAM64M is the four LUTs of a SLICEM, a RAM32X1D/RAM64X1D two, an SRL one) and
+# Cyclone V (an MLAB is a LAB of ten ALMs: twenty ALUTs).
+LUT_SITES = {
+    "xc7": {"RAM32M": 4, "RAM64M": 4, "RAM128X1D": 4, "RAM256X1S": 4, "RAM32X1D": 2,
+            "RAM64X1D": 2, "RAM128X1S": 2, "RAM32X1S": 1, "RAM64X1S": 1, "SRL16E": 1,
+            "SRLC32E": 1},
+    "cyclonev": {"MISTRAL_MLAB": 20},
+}
+
+
+def lut_need(target: str, r: dict[str, Any]) -> int:
+    """The LUTs (xc7) or ALUTs (Cyclone V) a synthesis result occupies: its logic LUTs plus
+    the LUT sites its LUT RAMs and shift registers take (from its cell counts)."""
+    cells = r.get("cells") or {}
+    return r["lut"] + sum(n * cells.get(cell, 0) for cell, n in LUT_SITES.get(target, {}).items())
 
 
 def stratix_v_need(dsp_estimate: float, cyclonev: dict[str, Any] | None) -> dict[str, Any]:
@@ -47,8 +67,9 @@ def stratix_v_need(dsp_estimate: float, cyclonev: dict[str, Any] | None) -> dict
     need: dict[str, Any] = {"dsp": dsp_estimate, "lut": None, "ff": None, "bram": None,
                             "basis": "estimate", "method": dict(STRATIX_V_METHOD)}
     if cyclonev:
-        need.update(lut=cyclonev["lut"], ff=cyclonev["ff"], bram=cyclonev["bram"])
-        need["alm_min"] = math.ceil(cyclonev["lut"] / 2)
+        lut = lut_need("cyclonev", cyclonev)
+        need.update(lut=lut, ff=cyclonev["ff"], bram=cyclonev["bram"])
+        need["alm_min"] = math.ceil(lut / 2)
     return need
 
 
@@ -63,8 +84,8 @@ def needs(resources: dict[str, Any]) -> dict[str, dict[str, Any]]:
     for family in ("xc7", "cyclonev"):
         if family in ys:
             r = ys[family]
-            out[family] = {"dsp": r["dsp"], "lut": r["lut"], "ff": r["ff"], "bram": r["bram"],
-                           "basis": f"measured: {r['flow']}"}
+            out[family] = {"dsp": r["dsp"], "lut": lut_need(family, r), "ff": r["ff"],
+                           "bram": r["bram"], "basis": f"measured: {r['flow']}"}
         else:
             out[family] = {"dsp": est.get(family, {}).get("dsp"), "lut": None, "ff": None,
                            "bram": None, "basis": "plan estimate (DSP only; no synthesis yet)"}
