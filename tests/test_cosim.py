@@ -45,7 +45,13 @@ SMALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest"]
 
 
 def _spec(config: str):
-    """A config file, or "paper_wide": the paper design with a 512-bit stream."""
+    """A config file; "paper_wide": the paper design with a 512-bit stream; "tiny_wide": the
+    tiny design with K = 4 (the critic's W0 rows in one group) and a 512-bit stream, so the
+    last parameter beat carries words of a weight bank that the first group reads."""
+    if config == "tiny_wide":
+        tiny = load_spec("configs/tiny.toml")
+        hw = dataclasses.replace(tiny.hardware, stream_bits=512, k=4)
+        return dataclasses.replace(tiny, name="tiny_wide", hardware=hw)
     if config == "paper_wide":
         paper = load_spec("configs/paper.toml")
         hw = dataclasses.replace(paper.hardware, stream_bits=512)
@@ -167,7 +173,7 @@ def test_reset_mid_job_leaves_the_kernel_ready(config):
     _check(plan, _with_batch(nxt, a), runs[2], reuse=True)
 
 
-@pytest.mark.parametrize("config", ["tiny", "q6_10"])
+@pytest.mark.parametrize("config", ["tiny", "q6_10", "tiny_wide"])
 def test_icarus_agrees(config):
     plan, b = _build(config, "icarus")
     jobs = _standard_jobs(plan, seed=500)
