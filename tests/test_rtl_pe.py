@@ -236,15 +236,17 @@ def test_pe_collective(fmt, m, k, length):
      # more than a read-out block (64 words, or 32 beats of 3): the store shifts
      (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
      # the RAM form with beats that start inside a group and wrap round the lanes
-     (7, 3, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 2, 3, 0, 5, 9)],
+     (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9),
+     # beats wider than half a group: the FIFO form
+     (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
     """Two jobs: the first one's read-out is cut short after half its beats (as by a
     reset), the second is read in full, each beat held for a random number of cycles
     before rd_next. Groups arrive in order with random gaps; the read-out starts on the
     third cycle after the last update (as the top's status beat guarantees), with
-    rd_rewind high until then. Row groups of more than one group and a beat no wider
-    than a group use the RAM form, the others the FIFO form."""
+    rd_rewind high until then. Row groups of more than one group and a beat at most half
+    a group use the RAM form, the others the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
     batch = 3
@@ -254,9 +256,9 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     lanes = rows * k if by_col else k * cols
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
     beats = math.ceil((offset + rows * cols) / words) + 1
-    idle = {"upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0,
+    idle = {"rst": 0, "upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0,
             "rd_next": 0, "rd_rewind": 1, "rd_in": 0}
-    cycles: list[dict[str, int]] = []
+    cycles: list[dict[str, int]] = [idle | {"rst": 1}] * 2   # the reset after power-up
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
 
     def job(read_beats: int) -> None:
@@ -310,8 +312,8 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
 def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
     """Two parameter sections with random gaps between beats (the second only after a
     rewind, as the next job's), each followed by reads of random groups: every group reads
-    its K rows' columns col0 .. col0+ncols-1 the cycle after rd_group names it, and the
-    rows past the matrix's end read zero. The matrix sits at word ``offset`` of a section
+    its K rows' columns col0 .. col0+ncols-1 the cycle after rd_group names it with rd_en,
+    the words hold while rd_en is low, and the rows past the matrix's end read zero. The matrix sits at word ``offset`` of a section
     whose other words are random too."""
     n = FORMATS["q4_12"]
     w_ = n.width
@@ -319,8 +321,8 @@ def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
     section = offset + rows * cols + int(words * 1.5)
     beats = math.ceil(section / words)
     rng = np.random.default_rng(rows * 100 + cols * 10 + k + offset)
-    idle = {"wr_en": 0, "wr_rewind": 1, "wr_beat": 0, "wr_data": 0, "rd_group": 0}
-    cycles: list[dict[str, int]] = []
+    idle = {"rst": 0, "wr_en": 0, "wr_rewind": 1, "wr_data": 0, "rd_en": 0, "rd_group": 0}
+    cycles: list[dict[str, int]] = [idle | {"rst": 1}] * 2   # the reset after power-up
     checks: list[tuple[int, np.ndarray]] = []
 
     def load_and_read() -> None:
@@ -330,14 +332,19 @@ def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
         for b in range(beats):
             for _ in range(int(rng.integers(0, 2))):
                 cycles.append(idle | {"wr_rewind": 0})   # tvalid low between beats
-            cycles.append(idle | {"wr_en": 1, "wr_rewind": 0, "wr_beat": b,
+            cycles.append(idle | {"wr_en": 1, "wr_rewind": 0,
                                   "wr_data": _pack(values[b * words:(b + 1) * words], 32)})
         cycles.extend([idle] * 2)
         padded = np.zeros((groups * k, cols), dtype=np.int64)
         padded[:rows] = matrix
         for g in [int(x) for x in rng.integers(0, groups, size=2 * groups)] + [groups - 1]:
-            checks.append((len(cycles), padded[g * k:(g + 1) * k, col0:col0 + ncols].reshape(-1)))
-            cycles.append(idle | {"rd_group": g})
+            want = padded[g * k:(g + 1) * k, col0:col0 + ncols].reshape(-1)
+            checks.append((len(cycles), want))
+            cycles.append(idle | {"rd_en": 1, "rd_group": g})
+            # without rd_en the words of the group read last stay, whatever rd_group says
+            for _ in range(int(rng.integers(0, 3))):
+                checks.append((len(cycles), want))
+                cycles.append(idle | {"rd_group": int(rng.integers(0, groups))})
 
     load_and_read()
     load_and_read()

@@ -28,7 +28,13 @@ from generator.hw.manifest import MANIFEST, manifest
 from generator.hw.pipeline import MUL_LATENCY, POST_MUL_LATENCY
 from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
 from generator.hw.postops import post_kind
-from generator.hw.stream import STATUS_WORDS, Status, chain_starts_early
+from generator.hw.stream import (
+    STATUS_WORDS,
+    Status,
+    chain_starts_early,
+    param_offsets,
+    stream_layout,
+)
 
 from .templating import template_environment
 
@@ -71,7 +77,8 @@ def _acc_width(terms: int, term_width: int) -> int:
 class _PassView:
     """Template context of one pass: the plan's pass with ports and widths resolved."""
 
-    def __init__(self, plan: Plan, p: Pass):
+    def __init__(self, plan: Plan, p: Pass, rams: dict[str, dict[str, Any]],
+                 offsets: dict[str, int]):
         self.plan = plan
         self.p = p
         n = plan.spec.numeric
@@ -96,7 +103,8 @@ class _PassView:
         self.rows: dict[tuple[str, int], dict[str, Any]] = {}
         self.grads: list[dict[str, Any]] = []
         self.banks: list[dict[str, Any]] = []
-        self.rams = ram_buffers(plan)
+        self.rams = rams  # ram_buffers(plan)
+        self.offsets = offsets  # param_offsets(plan)
         self.ram_reads: list[dict[str, Any]] = []
         self.ram_write: dict[str, Any] | None = None
         self.description: list[str] = []
@@ -169,9 +177,11 @@ class _PassView:
             # cycle ahead of the stage, when a beat writes each lane at most once
             name = f"bank{len(self.banks)}"
             ahead = "issue_next_group" if stage == 0 else f"s{stage - 1}_group"
+            ahead_en = "issue_next_moves" if stage == 0 else f"s{stage - 1}_valid"
             bank = {"name": name, "matrix": tap.matrix, "rows": rows, "cols": cols,
                     "col0": tap.col0, "ncols": inner, "stage": stage, "ahead": ahead,
-                    "offset": param_offsets(self.plan.spec)[tap.matrix]}
+                    "ahead_en": ahead_en,
+                    "offset": self.offsets[tap.matrix]}
             self.banks.append(bank)
             return {"by": "bank", "bank": bank, "matrix": tap.matrix, "col0": tap.col0,
                     "cols": cols}
@@ -311,7 +321,6 @@ class _PassView:
         if self.banks:
             decls += [("input  wire                        prm_wr_en", None),
                       ("input  wire                        prm_wr_rewind", None),
-                      ("input  wire [BEAT_WIDTH-1:0]     prm_wr_beat", None),
                       ("input  wire [WORDS*32-1:0]       prm_wr_data", None)]
         kw, gw = self.k * self.w, self.group_width
         if self.ram_write:
@@ -407,21 +416,6 @@ def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
     return out
 
 
-def beat_width(plan: Plan) -> int:
-    """Bits of the top's beat index: it counts the beats of the longest stream section."""
-    lay = cycle_report(plan).layout
-    return _clog2(max(lay.param_beats, lay.batch_beats, lay.status_beats, lay.result_beats))
-
-
-def param_offsets(spec) -> dict[str, int]:
-    """Each parameter tensor's first word in the parameter section (the stream order)."""
-    offsets, offset = {}, 0
-    for key, shape in param_shapes(spec).items():
-        offsets[key] = offset
-        offset += math.prod(shape)
-    return offsets
-
-
 def buffer_stride(plan: Plan, name: str) -> int:
     """Words per sample of a buffer: streamed values are kept in whole groups."""
     buf = plan.buffers[name]
@@ -488,17 +482,20 @@ def render(design: Design) -> dict[str, str]:
          lit=lambda v: _hex(v, n.width), lit1=lambda v: _hex(v, n.width + 1),
          post_mul_latency=POST_MUL_LATENCY)
 
-    views = [_PassView(plan, p) for p in plan.passes]
+    rams, offsets = ram_buffers(plan), param_offsets(plan)
+    beat_bits = stream_layout(plan).beat_bits
+    views = [_PassView(plan, p, rams, offsets) for p in plan.passes]
     for v in views:
         emit(v.module, "pass.sv.j2", f"{v.summary} of the PE chain", p=v.context(),
-             words=spec.hardware.stream_words, beat_width=beat_width(plan))
+             words=spec.hardware.stream_words, beat_width=beat_bits)
 
     emit(design.top, "top.sv.j2", "top level: AXI4-Stream job interface and the PE chain",
-         top=design.top, **_top_context(plan, views))
+         top=design.top, **_top_context(plan, views, rams, offsets))
     return files
 
 
-def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
+def _top_context(plan: Plan, views: list[_PassView], rams: dict[str, dict[str, Any]],
+                 offsets: dict[str, int]) -> dict[str, Any]:
     spec, n = plan.spec, plan.spec.numeric
     rep = cycle_report(plan)
     lay = rep.layout
@@ -508,7 +505,6 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
     read = {w["port"] for v in views for w in v.weights_list}
     weights: list[dict[str, Any]] = []
     param_buffers: list[dict[str, Any]] = []
-    offsets = param_offsets(spec)
     for key, shape in param_shapes(spec).items():
         if _port(key, "w_") not in read:
             continue
@@ -533,7 +529,6 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
         length = plan.buffers[name].length
         batch_buffers.append({"port": _port(name, "buf_"), "offset": offset, "length": length})
         offset += spec.batch * length
-    rams = ram_buffers(plan)
     exported = {port for reads in plan_reads(plan) for port in reads} \
         - {_port(name, "buf_") for name in rams}
     buffers = [{"port": _port(b.name, "buf_"), "length": b.length,
@@ -562,7 +557,7 @@ def _top_context(plan: Plan, views: list[_PassView]) -> dict[str, Any]:
         "critic_sizes": " -> ".join(map(str, spec.critic_sizes)),
         "numeric": n.describe(), "words": words, "layout": lay,
         "param_words": plan.param_words, "batch_words": plan.batch_words,
-        "result_words": plan.result_words, "beat_width": beat_width(plan),
+        "result_words": plan.result_words, "beat_width": lay.beat_bits,
         "rams": [_ram_context(plan, name, info) for name, info in rams.items()],
         "weights": weights, "param_buffers": param_buffers, "batch_buffers": batch_buffers,
         "buffers": buffers,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.contract.layout import Job, output_shapes
+from generator.contract.layout import Job, output_shapes, param_shapes
 
 from .plan import Plan
 
@@ -65,6 +65,12 @@ class StreamLayout:
     status_beats: int
     result_beats: int
 
+    @property
+    def beat_bits(self) -> int:
+        """Bits of a beat index within any section (the top's beat counter)."""
+        longest = max(self.param_beats, self.batch_beats, self.status_beats, self.result_beats)
+        return max(1, math.ceil(math.log2(longest))) if longest > 1 else 1
+
 
 def stream_layout(plan: Plan) -> StreamLayout:
     p = plan.spec.hardware.stream_words
@@ -76,6 +82,16 @@ def stream_layout(plan: Plan) -> StreamLayout:
         status_beats=math.ceil(STATUS_WORDS / p),
         result_beats=math.ceil(plan.result_words / p),
     )
+
+
+def param_offsets(plan: Plan) -> dict[str, int]:
+    """Each parameter tensor's first word in the parameter section, in the order
+    ``encode_job`` streams them (``param_shapes``: actor then critic, W before b)."""
+    offsets, offset = {}, 0
+    for key, shape in param_shapes(plan.spec).items():
+        offsets[key] = offset
+        offset += math.prod(shape)
+    return offsets
 
 
 def chain_starts_early(plan: Plan) -> bool:
@@ -121,9 +137,8 @@ def encode_job(plan: Plan, job: Job, reuse_params: bool = False) -> list[int]:
     words = _pad([REUSE_PARAMS if reuse_params else 0], p)
     if not reuse_params:
         params: list[int] = []
-        for key in arrays:
-            if key.startswith(("actor.", "critic.")):
-                params += _flat(arrays[key])
+        for key in param_offsets(plan):  # the parameter section's order
+            params += _flat(arrays[key])
         words += _pad(params, p)
     words += _pad(_flat(arrays["s"]) + _flat(arrays["a"]) + _flat(arrays["y"]), p)
     return words
