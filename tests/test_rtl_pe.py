@@ -313,8 +313,8 @@ def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
     """Two parameter sections with random gaps between beats (the second only after a
     rewind, as the next job's), each followed by reads of random groups: every group reads
     its K rows' columns col0 .. col0+ncols-1 the cycle after rd_group names it with rd_en,
-    the words hold while rd_en is low, and the rows past the matrix's end read zero. The matrix sits at word ``offset`` of a section
-    whose other words are random too."""
+    the words hold while rd_en is low, and the rows past the matrix's end read zero. The
+    matrix sits at word ``offset`` of a section whose other words are random too."""
     n = FORMATS["q4_12"]
     w_ = n.width
     groups = math.ceil(rows / k)
