@@ -307,7 +307,8 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
 @pytest.mark.parametrize(
     ("rows", "cols", "k", "col0", "ncols", "words", "offset"),
     [(5, 3, 2, 0, 3, 1, 0), (4, 5, 3, 3, 2, 1, 7), (7, 4, 3, 0, 4, 4, 6), (6, 5, 2, 1, 3, 8, 13),
-     (9, 2, 4, 0, 2, 8, 3), (3, 6, 3, 0, 6, 16, 1), (8, 3, 8, 0, 3, 2, 5), (10, 7, 1, 2, 5, 4, 2)],
+     (9, 2, 4, 0, 2, 8, 3), (3, 6, 3, 0, 6, 16, 1), (8, 3, 8, 0, 3, 2, 5), (10, 7, 1, 2, 5, 4, 2),
+     (7, 2, 4, 0, 2, 8, 4), (5, 4, 3, 1, 2, 12, 9)],
 )
 def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
     """Two parameter sections with random gaps between beats (the second only after a
