@@ -43,7 +43,11 @@ BUILD_TIME = ("the first build of a design takes about a minute for a small desi
 
 
 # Verilator's flags for every build of a generated design (cocotb builds and the harness).
-VERILATOR_FLAGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "-Wno-fatal")
+# --unroll-count: the RAM-form gradient stores loop over their lanes (up to a few hundred)
+# inside an enable; unrolled, each lane's slice is at a constant place (Verilator's default
+# of 64 iterations leaves the loop, whose variable part-selects cost far more).
+VERILATOR_FLAGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "--unroll-count", "4096",
+                   "-Wno-fatal")
 # The wheel ships no precompiled header: include the header instead of using a PCH. A
 # cocotb job is a few ten thousand cycles, so compile time matters more than speed: -O1.
 COCOTB_MAKEFLAGS = "CFG_CXXFLAGS_PCH_I=-include OPT_FAST=-O1 OPT_SLOW=-O0"

@@ -236,7 +236,8 @@ def test_pe_collective(fmt, m, k, length):
      # more than a read-out block (64 words, or 32 beats of 3): the store shifts
      (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
      # the RAM form with beats that start inside a group and wrap round the lanes
-     (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9),
+     (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
+     (6, 4, 2, 0, 3, 5),
      # beats wider than half a group: the FIFO form
      (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9)],
 )
