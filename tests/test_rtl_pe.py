@@ -237,7 +237,7 @@ def test_pe_collective(fmt, m, k, length):
      (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
      # the RAM form with beats that start inside a group and wrap round the lanes
      (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
-     (6, 4, 2, 0, 3, 5),
+     (6, 4, 2, 0, 3, 5), (4, 3, 2, 0, 2, 0),
      # beats wider than half a group: the FIFO form
      (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9)],
 )
@@ -266,7 +266,10 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
         acc = np.zeros((rows, cols), dtype=np.int64)
         for sample in range(batch):
             for g in range(groups):
-                terms = rng.integers(-(1 << (tw - 1)), 1 << (tw - 1), size=lanes)
+                # full-range terms, most shifted down so that sums also stay in range
+                # (a saturated result hides which value was summed)
+                terms = (rng.integers(-(1 << (tw - 1)), 1 << (tw - 1), size=lanes)
+                         >> rng.integers(0, 9, size=lanes))
                 for lane in range(lanes):
                     r, c = ((lane // k, g * k + lane % k) if by_col
                             else (g * k + lane // cols, lane % cols))
