@@ -14,7 +14,7 @@ import pytest
 from conftest import assert_cli_error, run_python
 
 from generator.contract.spec import load_spec
-from generator.flow.synth import classify, read_stat, yosys_executable
+from generator.flow.synth import classify, load_results, read_stat, yosys_executable
 from generator.hw.devices import FAMILIES
 from generator.hw.plan import build_plan
 
@@ -106,6 +106,16 @@ def test_synth_cli_writes_counts_into_manifest_and_report(tmp_path):
     # a fresh generate of the same design keeps the measured counts
     assert _run("generate", str(tmp_path / "c.toml"), "--out", str(design)).returncode == 0
     assert json.loads((design / "manifest.json").read_text())["resources"]["yosys"]["xc7"] == res
+    # but RTL that is no longer what was synthesised (a changed template or generator gives
+    # the same config hash) makes the stored counts stale
+    config_hash = man["config_hash"]
+    assert set(load_results(design, config_hash)) == {"xc7"}
+    rtl = design / "rtl" / "fx_mul.sv"
+    text = rtl.read_text()
+    rtl.write_text(text + "// changed\n")
+    assert load_results(design, config_hash) == {}
+    rtl.write_text(text)
+    assert set(load_results(design, config_hash)) == {"xc7"}
 
 
 @pytest.fixture(scope="module")

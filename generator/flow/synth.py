@@ -14,6 +14,7 @@ multiplier count and the cost of one multiply (:mod:`generator.hw.devices`).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import re
@@ -264,7 +265,8 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     version = subprocess.run([str(exe), "-V"], capture_output=True, text=True,
                              cwd=rtl).stdout.strip().split(" (")[0]
     res = {"target": target, "flow": flow, "yosys": version,
-           "config_hash": man["config_hash"], "cells": cells, **classify(target, cells)}
+           "config_hash": man["config_hash"], "rtl_hash": rtl_hash(design),
+           "cells": cells, **classify(target, cells)}
     atomic_write_text(out / "resources.json", json.dumps(res, indent=2, sort_keys=True) + "\n")
     # wall time varies from run to run: kept out of the manifest and the report
     atomic_write_text(out / "runtime.txt", f"{seconds:.1f} s wall\n")
@@ -272,11 +274,29 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     return res
 
 
+def rtl_hash(design: Path) -> str:
+    """A hash of the design folder's generated files as they are now (the manifest's
+    ``files`` and constraints): a stored result counts only for the RTL it was made from,
+    since a changed template or generator leaves the config hash as it was."""
+    man = read_manifest(design)
+    h = hashlib.sha256()
+    for name in [*man.get("files", []), *man.get("constraints", {}).get("files", [])]:
+        path = design / name
+        h.update(name.encode())
+        h.update(path.read_bytes() if path.is_file() else b"(missing)")
+    return h.hexdigest()
+
+
 def load_stored(design: Path, folder: str, targets, name: str,
                 config_hash: str) -> dict[str, dict[str, Any]]:
     """``design/folder/<target>/name`` of every target, where it is a JSON object made for
-    ``config_hash`` (stale, damaged or foreign files are skipped), by target."""
+    ``config_hash`` and the design's RTL as it is now (``rtl_hash``; stale, damaged or
+    foreign files are skipped), by target."""
     out: dict[str, dict[str, Any]] = {}
+    try:
+        rtl = rtl_hash(design)
+    except ConfigError:
+        return out
     for target in targets:
         path = design / folder / target / name
         if not path.is_file():
@@ -285,7 +305,8 @@ def load_stored(design: Path, folder: str, targets, name: str,
             res = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             continue
-        if isinstance(res, dict) and res.get("config_hash") == config_hash:
+        if (isinstance(res, dict) and res.get("config_hash") == config_hash
+                and res.get("rtl_hash") == rtl):
             out[target] = res
     return out
 
@@ -300,7 +321,7 @@ def merge_into_manifest(design: Path) -> dict[str, Any]:
     man = read_manifest(design)
     found = load_results(design, man["config_hash"])
     resources = man.setdefault("resources", {})
-    resources["yosys"] = {t: {k: v for k, v in r.items() if k != "config_hash"}
+    resources["yosys"] = {t: {k: v for k, v in r.items() if k not in ("config_hash", "rtl_hash")}
                           for t, r in found.items()}
     # what each device needs of every resource and whether it fits (flow/resources.py)
     resources["stratix-v"] = needs(resources)["stratix-v"]

@@ -714,7 +714,8 @@ class _Flow:
                 u["below_clock"] = u["fmax_mhz"] < clock
                 u["meaning"] = meaning(u, clock, self.target, named_device(spec))
         return {"target": self.target.name, "part": self.target.part,
-                "config_hash": self.man["config_hash"], "clock_mhz": clock,
+                "config_hash": self.man["config_hash"], "rtl_hash": synth.rtl_hash(self.design),
+                "clock_mhz": clock,
                 "constraints": str(self.sdc.relative_to(self.design)),
                 "tools": self.tools, "flow": flow_text(self.target),
                 "capacity": self.target.capacity,
@@ -823,7 +824,8 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
     path = flow.out / "hierarchy.json"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        if doc.get("config_hash") == flow.man["config_hash"]:
+        if (doc.get("config_hash") == flow.man["config_hash"]
+                and doc.get("rtl_hash") == synth.rtl_hash(flow.design)):
             mods = {}
             for name, m in doc["modules"].items():
                 m = dict(m)
@@ -838,6 +840,7 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
     mods = flow.elaborate(flow.names, top, shallow_top=True)
     progress(f"  {len(mods)} modules in {time.monotonic() - start:.0f} s")
     path.write_text(json.dumps({"config_hash": flow.man["config_hash"],
+                                "rtl_hash": synth.rtl_hash(flow.design),
                                 "modules": {n: asdict(m) for n, m in mods.items()}},
                                indent=1) + "\n", encoding="utf-8")
     return mods
@@ -870,7 +873,7 @@ def merge_into_manifest(design: Path) -> dict[str, Any]:
 
 
 def _manifest_view(res: dict[str, Any], spec: dict[str, Any]) -> dict[str, Any]:
-    view = {k: v for k, v in res.items() if k not in ("config_hash", "units")}
+    view = {k: v for k, v in res.items() if k not in ("config_hash", "rtl_hash", "units")}
     units = {}
     for key, u in res.get("units", {}).items():
         u = dict(u)
