@@ -48,9 +48,9 @@ _FIXED = [
     ("pe_distributive", "distributive processing element"),
     ("pe_collective", "collective processing element"),
     ("pe_outer", "outer-product processing element of the weight gradients"),
-    ("grad_store", "gradient accumulator register file, read out by beat"),
+    ("grad_store", "gradient accumulators (memories of rows, or register FIFOs), read by beat"),
     ("load_buffer", "input buffer of the parameters and the minibatch"),
-    ("weight_bank", "weight rows in lane memories, written from the stream, read by group"),
+    ("weight_bank", "weight rows in a memory of group words, from the stream, read by group"),
     ("sample_buffer", "streamed values kept for a later pass, in block RAM"),
     ("pass_sequencer", "sample and group sequencer of one pass"),
     ("axis_register", "AXI4-Stream register slice (skid buffer)"),
@@ -173,8 +173,8 @@ class _PassView:
     def _tap(self, tap: WeightTap, inner: int, stage: int) -> dict[str, Any]:
         rows, cols = param_shapes(self.plan.spec)[tap.matrix]
         if tap.by == "row" and self.plan.spec.hardware.stream_words <= self.p.k * cols:
-            # rows read K at a time: a bank of lane memories (weight_bank.sv), read one
-            # cycle ahead of the stage, when a beat writes each lane at most once
+            # rows read K at a time: a bank, one memory of group words (weight_bank.sv),
+            # read one cycle ahead of the stage, when a beat brings each lane at most one word
             name = f"bank{len(self.banks)}"
             ahead = "issue_next_group" if stage == 0 else f"s{stage - 1}_group"
             ahead_en = "issue_next_moves" if stage == 0 else f"s{stage - 1}_valid"
