@@ -5,13 +5,31 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CONFIG ?= configs/paper.toml
 
-.PHONY: demo test lint train bench clean generate cosim tools synth timing timeline firmware baselines
+.PHONY: demo test lint train bench clean generate cosim tools synth timing timeline firmware baselines lock
 
-$(STAMP): pyproject.toml
+# Every package at the exact version of requirements.lock: training numbers depend on the
+# versions (docs/training.md, Reproducibility).
+LOCK := requirements.lock
+$(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet -c $(LOCK) -e '.[dev]'
 	touch $@
+
+# Upgrade the lock: resolve '.[dev]' afresh (newest versions pyproject.toml allows) in a
+# throwaway venv and freeze it into requirements.lock. Review the diff, then run
+# tests/test_reproducible.py: a new MuJoCo or numpy changes the trained parameters, and
+# the committed hash (and the documented results) must be updated with it.
+LOCK_VENV := build/lock-venv
+lock:
+	rm -rf $(LOCK_VENV)
+	$(PYTHON) -m venv $(LOCK_VENV)
+	$(LOCK_VENV)/bin/pip install --quiet --upgrade pip
+	$(LOCK_VENV)/bin/pip install --quiet -e '.[dev]'
+	{ sed -n '/^#/p' $(LOCK); $(LOCK_VENV)/bin/pip freeze --all --exclude-editable | \
+		grep -v -E '^(pip|pechain)==' | sort -f; } > $(LOCK).new
+	mv $(LOCK).new $(LOCK)
+	rm -rf $(LOCK_VENV)
 
 # The hardware flow: generate the design, put one realistic job through its RTL (Verilator)
 # and through the golden model, compare word for word, print the cycle counts.

@@ -64,8 +64,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
                       if getattr(args, f.name, None) is not None})
     cfg = TrainConfig(**overrides)
     run_dir = args.run_dir or f"runs/{cfg.task}-{cfg.backend}-s{cfg.seed}"
-    Trainer(cfg, run_dir).train(progress=not args.quiet)
+    trainer = Trainer(cfg, run_dir)
+    trainer.train(progress=not args.quiet)
     print(f"run directory: {run_dir}")
+    print(f"parameters sha256: {trainer.parameter_hash()}")
     return 0
 
 

@@ -2,7 +2,9 @@
 
 A run directory holds everything about one run::
 
-    train.json          the training config, seed, task, backend and design TOML
+    train.json          the training config, seed, task, backend and design TOML, the
+                        installation it ran with (versions, BLAS) and, once trained, the
+                        sha256 of the final parameters
     metrics.jsonl       one line per finished episode
     checkpoints/        the actor every ``checkpoint_every`` episodes (epNNNNN.npz)
     state.npz           everything needed to resume (networks, Adam, replay, RNGs)
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 import tomllib
 from dataclasses import asdict, dataclass, fields, replace
@@ -41,6 +44,7 @@ from generator.hw.design import elaborate
 from .agent import DDPG, AgentConfig
 from .backends import check_backend, make_backend
 from .checkpoint import CHECKPOINT_DIR, save_checkpoint
+from .provenance import environment_record, parameter_hash, single_threaded
 from .replay import ReplayBuffer
 from .state import load_state, save_state
 
@@ -210,7 +214,14 @@ class Trainer:
     # --- persistence ---------------------------------------------------------------------
 
     def _meta(self) -> dict[str, Any]:
-        return {"config": asdict(self.cfg), "design_toml": self.design_text}
+        return {"config": asdict(self.cfg), "design_toml": self.design_text,
+                "environment": environment_record()}
+
+    def parameter_hash(self) -> str:
+        """sha256 of all four networks (:func:`ddpg.provenance.parameter_hash`)."""
+        a = self.agent
+        return parameter_hash({"actor": a.actor, "critic": a.critic, "actor_t": a.actor_t,
+                               "critic_t": a.critic_t})
 
     def prepare(self) -> None:
         """Create the run directory, or resume it if it holds this very run.
@@ -223,6 +234,7 @@ class Trainer:
         if run.exists() and not run.is_dir():
             raise ConfigError(f"--run-dir {run} exists and is not a directory")
         meta_path = run / META
+        old = None
         if meta_path.exists():
             old = self._read_meta(meta_path)
             same = {k: v for k, v in old["config"].items() if k != "episodes"}
@@ -246,7 +258,11 @@ class Trainer:
             (run / CHECKPOINT_DIR).mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise ConfigError(f"cannot create {run / CHECKPOINT_DIR}: {err}") from None
-        atomic_write_text(meta_path, json.dumps(self._meta(), indent=2) + "\n")
+        meta = self._meta()
+        if old is not None:
+            meta = _resumed_meta(old, meta)
+        self._meta_now = meta
+        atomic_write_text(meta_path, json.dumps(meta, indent=2) + "\n")
 
     def _read_meta(self, path: Path) -> dict[str, Any]:
         damaged = ("; it records the run's settings: restore it or choose another "
@@ -458,7 +474,8 @@ class Trainer:
             self.run_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise ConfigError(f"cannot create the run directory {self.run_dir}: {err}") from None
-        with exclusive_lock(self.run_dir / LOCK, f"run directory {self.run_dir}"):
+        with exclusive_lock(self.run_dir / LOCK, f"run directory {self.run_dir}"), \
+                single_threaded():
             self._train(progress)
 
     def _train(self, progress: bool) -> None:
@@ -499,7 +516,32 @@ class Trainer:
             metrics.close()
             if bar is not None:
                 bar.close()
+        meta = {**self._meta_now, "result": {"episodes": self.episode, "updates": self.updates,
+                                             "parameter_sha256": self.parameter_hash()}}
+        atomic_write_text(self.run_dir / META, json.dumps(meta, indent=2) + "\n")
         plot_learning_curve(self.run_dir)
+
+
+def _resumed_meta(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
+    """``train.json`` of a resumed run: the installation it started with stays recorded; a
+    different one resuming it is added to ``resumed_environments`` (with a warning: the run
+    is then no longer bit-exact with a straight run in either installation)."""
+    meta = dict(new)
+    first = old.get("environment")
+    if first is None:  # a run from before the installation was recorded
+        return meta
+    meta["environment"] = first
+    resumed = list(old.get("resumed_environments", []))
+    if new["environment"] != first and new["environment"] not in resumed:
+        resumed.append(new["environment"])
+        changed = sorted(k for k in set(first) | set(new["environment"])
+                         if first.get(k) != new["environment"].get(k))
+        print(f"warning: resuming a run that started in another installation (differs in: "
+              f"{', '.join(changed)}); it will not match a straight run bit for bit",
+              file=sys.stderr)
+    if resumed:
+        meta["resumed_environments"] = resumed
+    return meta
 
 
 def _shapes(tree: Any) -> Any:
