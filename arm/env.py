@@ -8,6 +8,7 @@ prototype recommends for credit assignment) and runs the physics with the model'
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -17,7 +18,14 @@ import numpy as np
 from arm import observation
 from arm.model import ModelIndex, load_model
 from arm.reward import RewardInputs, RewardTerms, RewardWeights, compute_reward
-from arm.tasks import Task, get_task
+from arm.tasks import (
+    DEFAULT_DISTRIBUTION,
+    StartDistribution,
+    Task,
+    draw_start,
+    get_distribution,
+    get_task,
+)
 
 #: The action: servo-rate commands for yaw, shoulder, elbow and wrist (indices 0..3), then the
 #: magnet command at this index (on when > 0).
@@ -70,11 +78,16 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Args:
         task: task name ``"A"``..``"F"`` (or a :class:`arm.tasks.Task`).
+        distribution: where episodes start and end: ``"wide"`` (default; start and target
+            over +-20 mm, joints +-0.1 rad), ``"paper"`` (the paper's exact tasks: +-3 mm,
+            the nominal target, +-0.02 rad), or a :class:`arm.tasks.StartDistribution`.
         render_mode: ``None`` or ``"rgb_array"``.
         control_hz: control rate; must divide the 160 Hz physics rate (e.g. 10, 20, 40 Hz).
         episode_steps: time limit in control steps.
-        pose_noise: half-width (rad) of the uniform noise on the initial joint angles.
-        position_noise: half-width (m) of the uniform noise on the cylinder's initial x and y.
+        pose_noise: half-width (rad) of the uniform noise on the initial joint angles
+            (``None``: the distribution's).
+        position_noise: half-width (m) of the uniform noise on the cylinder's initial x and y
+            (``None``: the distribution's).
         weights: reward weights and thresholds.
         width, height: rendered image size in pixels.
     """
@@ -87,13 +100,19 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None = None,
         control_hz: float = 10.0,
         episode_steps: int = 50,
-        pose_noise: float = 0.02,
-        position_noise: float = 0.003,
+        pose_noise: float | None = None,
+        position_noise: float | None = None,
         weights: RewardWeights | None = None,
         width: int = 480,
         height: int = 360,
+        distribution: str | StartDistribution = DEFAULT_DISTRIBUTION,
     ) -> None:
         self.task = get_task(task)
+        dist = get_distribution(distribution)
+        if pose_noise is None:
+            pose_noise = dist.joint_half_width
+        if position_noise is None:
+            position_noise = dist.start_half_width
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not _is_int(episode_steps) or episode_steps < 1:
@@ -122,10 +141,13 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         self.episode_steps = int(episode_steps)
         self.pose_noise = float(pose_noise)
         self.position_noise = float(position_noise)
+        self.distribution = replace(dist, joint_half_width=self.pose_noise,
+                                    start_half_width=self.position_noise)
         self.metadata = {**self.metadata, "render_fps": int(round(control_hz))}
         self._width, self._height = width, height
         self._renderer: mujoco.Renderer | None = None
         self._target = self.task.target_xy
+        self._start = self.task.start_xy
         self._obs_buffer = np.zeros(observation.OBS_SIZE)
         self.model.site_pos[self.index.site_target, :2] = self._target
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
@@ -145,9 +167,9 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         mujoco.mj_resetData(m, d)
         q0 = HOME_POSE + self.np_random.uniform(-self.pose_noise, self.pose_noise, 4)
         d.qpos[ix.qpos_arm] = q0
-        xy = self.task.start_xy + self.np_random.uniform(
-            -self.position_noise, self.position_noise, 2
-        )
+        xy, self._target = draw_start(self.task, self.distribution, self.np_random)
+        self._start = xy
+        m.site_pos[ix.site_target, :2] = self._target
         yaw = self.np_random.uniform(-math.pi, math.pi)
         c = ix.qpos_cylinder
         d.qpos[c : c + 3] = (xy[0], xy[1], ix.cylinder_half_height)
@@ -202,6 +224,14 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def cylinder_position(self) -> np.ndarray:
         return self.data.xpos[self.index.body_cylinder].copy()
+
+    def start_position(self) -> np.ndarray:
+        """Where this episode put the cylinder's centre (x, y) before it settled."""
+        return self._start.copy()
+
+    def target_position(self) -> np.ndarray:
+        """The episode's target (x, y) for the cylinder's centre."""
+        return self._target.copy()
 
     def magnet_position(self) -> np.ndarray:
         return self.data.site_xpos[self.index.site_magnet].copy()

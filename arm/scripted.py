@@ -142,7 +142,7 @@ def run_episode(env: gym.Env, controller: ScriptedController, seed: int) -> dict
 
 def main(argv: Sequence[str] | None = None) -> int:
     from arm.env import ArmRelocateEnv
-    from arm.tasks import TASK_NAMES, get_task
+    from arm.tasks import DEFAULT_DISTRIBUTION, DISTRIBUTION_NAMES, TASK_NAMES, get_task
 
     parser = CliParser(prog="python -m arm.scripted", description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="all",
@@ -150,6 +150,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--episodes", type=positive_int, default=50, help="at least 1")
     parser.add_argument("--seed", type=seed_int, default=0,
                         help="first seed (>= 0); episodes use seed+i")
+    parser.add_argument("--distribution", choices=DISTRIBUTION_NAMES,
+                        default=DEFAULT_DISTRIBUTION, help="start and target distribution")
+    parser.add_argument("--steps", type=positive_int, default=50, help="episode length")
     args = parser.parse_args(argv)
     try:
         names = TASK_NAMES if args.task.lower() == "all" else (get_task(args.task).name,)
@@ -157,7 +160,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     controller = ScriptedController()
     for name in names:
-        env = ArmRelocateEnv(task=name)
+        env = ArmRelocateEnv(task=name, distribution=args.distribution,
+                             episode_steps=args.steps)
         runs = [run_episode(env, controller, args.seed + i) for i in range(args.episodes)]
         ok = sum(r["success"] for r in runs)
         steps = [r["steps"] for r in runs if r["success"]]

@@ -1,6 +1,7 @@
 """``python -m ddpg``: train, evaluate and export policies.
 
     python -m ddpg train --task A --backend fixed [--episodes 2000 --seed 0 --run-dir D]
+                         [--distribution wide|paper]
     python -m ddpg evaluate RUN_DIR [RUN_DIR ...]
     python -m ddpg export CHECKPOINT --out firmware/build/ [--check]
 
@@ -14,7 +15,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from arm.tasks import TASK_NAMES
+from arm.tasks import DISTRIBUTION_NAMES, TASK_NAMES
 from generator.contract.errors import CliParser, ConfigError, positive_int, run_cli, seed_int
 from generator.contract.files import atomic_write_text, check_outputs, check_writable
 
@@ -55,6 +56,8 @@ def _parse_set(items: list[str]) -> dict[str, object]:
                               ) from None
     if isinstance(out.get("task"), str):
         out["task"] = str(out["task"]).strip().upper()
+    if isinstance(out.get("distribution"), str):
+        out["distribution"] = str(out["distribution"]).strip().lower()
     return out
 
 
@@ -118,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="train DDPG on one arm task")
     p.add_argument("--task", type=_task, choices=TASK_NAMES, help="A to F (either case)")
+    p.add_argument("--distribution", choices=DISTRIBUTION_NAMES,
+                   help="where episodes start and end (default wide; paper: the paper's "
+                        "exact tasks; docs/arm.md)")
     p.add_argument("--backend", choices=BACKEND_NAMES)
     p.add_argument("--episodes", type=positive_int,
                    help="train until this many episodes are done (default 2000); a resumed "

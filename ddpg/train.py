@@ -35,7 +35,7 @@ import numpy as np
 
 import arm
 from arm.env import ACTION_SIZE, MAGNET_ACTION
-from arm.tasks import TASK_NAMES, get_task
+from arm.tasks import DEFAULT_DISTRIBUTION, DISTRIBUTION_NAMES, TASK_NAMES, get_task
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_path, atomic_write_text, exclusive_lock
 from generator.contract.spec import DesignSpec, build_spec, load_spec
@@ -91,6 +91,7 @@ class TrainConfig:
     """Everything that decides a run's outcome besides the design and the seed."""
 
     task: str = "A"
+    distribution: str = DEFAULT_DISTRIBUTION  # where episodes start and end (arm.tasks)
     backend: str = "fixed"
     episodes: int = 2000
     seed: int = 0
@@ -123,6 +124,9 @@ class TrainConfig:
             raise ConfigError(
                 f"unknown task {self.task!r}; choose one of: {', '.join(TASK_NAMES)}"
             )
+        if self.distribution not in DISTRIBUTION_NAMES:
+            raise ConfigError(f"unknown distribution {self.distribution!r}; choose one of: "
+                              f"{', '.join(DISTRIBUTION_NAMES)}")
         check_backend(self.backend)
         if not isinstance(self.design, str) or not self.design:
             raise ConfigError(f"'design' must be a config file path, got {self.design!r}")
@@ -187,7 +191,7 @@ class Trainer:
             self.spec = build_spec(raw, source=cfg.design)
         elaborate(self.spec)  # the hardware rules too, as for every config
         self.design_text = design_text
-        self.env = make_env(cfg.task)
+        self.env = make_env(cfg.task, distribution=cfg.distribution)
         obs_size = self.env.observation_space.shape[0]
         if obs_size != self.spec.state_size:
             raise ConfigError(

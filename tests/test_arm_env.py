@@ -55,7 +55,7 @@ def test_observation_decodes_to_physical_state() -> None:
     o = observation.decode(obs)
     np.testing.assert_allclose(o["cylinder_pos"], env.cylinder_position(), atol=1e-6)
     np.testing.assert_allclose(o["magnet_pos"], env.magnet_position(), atol=1e-6)
-    np.testing.assert_allclose(o["target_pos"], arm.TASKS["C"].target_xy, atol=1e-6)
+    np.testing.assert_allclose(o["target_pos"], env.target_position(), atol=1e-6)
 
 
 def rollout(env: gym.Env, seed: int, steps: int = 20) -> tuple[list[np.ndarray], list[float]]:
@@ -76,8 +76,8 @@ def test_seeded_resets_are_reproducible() -> None:
     assert a_rew == b_rew
 
 
-def test_different_seeds_randomise_the_start_a_little() -> None:
-    env = arm.make_env("A")
+def test_different_seeds_randomise_the_paper_start_a_little() -> None:
+    env = arm.make_env("A", distribution="paper")
     starts = [env.reset(seed=s)[0] for s in range(5)]
     cyl = np.stack([observation.decode(o)["cylinder_pos"][:2] for o in starts])
     q = np.stack([observation.decode(o)["joint_pos"] for o in starts])

@@ -11,9 +11,13 @@ from arm.scripted import ScriptedController, main, run_episode
 SEEDS = range(100, 104)  # a few randomised starts per task keeps CI quick
 
 
+@pytest.mark.parametrize("distribution", ["paper", "wide"])
 @pytest.mark.parametrize("task", arm.TASK_NAMES)
-def test_scripted_controller_solves_task(task: str) -> None:
-    env = arm.make_env(task)
+def test_scripted_controller_solves_task(task: str, distribution: str) -> None:
+    # On the wide distribution the scripted controller is slow on a few long task-F carries
+    # (47/60 in 50 steps, 60/60 in 60: docs/arm.md), so its episodes get 60 steps there.
+    steps = 60 if distribution == "wide" else 50
+    env = arm.make_env(task, distribution=distribution, episode_steps=steps)
     controller = ScriptedController()
     for seed in SEEDS:
         result = run_episode(env, controller, seed)

@@ -426,6 +426,7 @@ def test_bad_training_setting(world, capsys, setting):
     ("actor_lr", "expected NAME=VALUE"),
     ("task=z", "unknown task 'Z'"),
     ("backend=gpu", "unknown backend 'gpu'"),
+    ("distribution=huge", "unknown distribution 'huge'"),
 ])
 def test_bad_set_syntax(world, capsys, setting, message):
     expect_error(world, "ddpg", ["train", "--quiet", "--run-dir", "r", "--set", setting],

@@ -18,7 +18,7 @@ from ddpg.provenance import RECORDED_PACKAGES, environment_record
 from ddpg.train import TrainConfig, Trainer
 
 #: Task A, fixed backend, seed 0, the settings of SHORT_RUN, with requirements.lock installed.
-EXPECTED_SHA256 = "d69b6c86a3fdc5ce7259d5885ec26b57b6e812726e7467011a4719ee0b33421c"
+EXPECTED_SHA256 = "4f356bfacd225aff0316965995173de694ba7fc9d7502b00f8c9b0c7e05d5276"
 SHORT_RUN = TrainConfig(task="A", backend="fixed", episodes=30, seed=0, warmup_steps=500,
                         checkpoint_every=30)
 
