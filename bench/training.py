@@ -8,9 +8,10 @@ the same initial networks and performs the same update (one snapshot, Adam, soft
 in PyTorch (float32). So only the learning math differs.
 
 Every ``checkpoint_every`` episodes the current actor is evaluated exactly as
-``python -m ddpg evaluate`` does (``ddpg.evaluate.evaluate_policy``: 20 seeded starts,
-noise-free; the fixed-point policy for ``fixed``); the run stops at the first checkpoint
-with >= 80% successes, or after ``max_episodes``. The wall-clock is the training time to
+``python -m ddpg evaluate`` does on its validation set (``ddpg.evaluate.score_policy``: 20
+seeded starts, noise-free; the fixed-point policy for ``fixed``); the run stops at the first
+checkpoint with >= 80% successes, or after ``max_episodes`` (not the protocol's held-out
+test set: docs/training.md, *Evaluation*). The wall-clock is the training time to
 that checkpoint (demonstrations, episodes, updates), not the evaluations.
 """
 
@@ -24,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ddpg.evaluate import EVAL_STARTS, SOLVED_RATE, evaluate_policy
+from ddpg.evaluate import SOLVED_RATE, VALIDATION_STARTS, score_policy, seed_set
 from ddpg.policy import policy_for
 from ddpg.train import TrainConfig, Trainer
 
@@ -32,7 +33,7 @@ BACKENDS = ("fixed", "float", "torch")
 
 
 def train_to_solve(backend: str, seed: int, root: Path, max_episodes: int,
-                   checkpoint_every: int = 100, starts: int = EVAL_STARTS, task: str = "A",
+                   checkpoint_every: int = 100, starts: int = VALIDATION_STARTS, task: str = "A",
                    overrides: dict[str, Any] | None = None,
                    torch_threads: int = 1) -> dict[str, Any]:
     cfg = TrainConfig(task=task, backend="float" if backend == "torch" else backend,
@@ -65,8 +66,9 @@ def train_to_solve(backend: str, seed: int, root: Path, max_episodes: int,
         train_s += time.perf_counter() - t
         if trainer.episode % checkpoint_every == 0:
             t = time.perf_counter()
-            rate, ret = evaluate_policy(task, policy_for(policy_backend, trainer.spec,
-                                                         trainer.agent.actor), starts)
+            score = score_policy(task, cfg.distribution, policy_for(
+                policy_backend, trainer.spec, trainer.agent.actor), seed_set("validation", starts))
+            rate, ret = score.success_rate, score.mean_return
             eval_s += time.perf_counter() - t
             checkpoints.append({"episode": trainer.episode, "success_rate": rate,
                                 "mean_return": round(ret, 3), "train_s": round(train_s, 3)})

@@ -2,7 +2,7 @@
 
     python -m ddpg train --task A --backend fixed [--episodes 2000 --seed 0 --run-dir D]
                          [--distribution wide|paper]
-    python -m ddpg evaluate RUN_DIR [RUN_DIR ...]
+    python -m ddpg evaluate RUN_DIR [RUN_DIR ...] [--validation 20 --test 50]
     python -m ddpg export CHECKPOINT --out firmware/build/ [--check]
 
 User errors print one ``error:`` line and exit with status 2.
@@ -75,7 +75,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from .evaluate import EVALUATION, evaluate_run, table, write_evaluation
+    from .evaluate import EVALUATION, MIN_TEST_STARTS, evaluate_run, table, write_evaluation
+
+    if args.test < MIN_TEST_STARTS:
+        raise ConfigError(f"--test {args.test}: the protocol's test set holds at least "
+                          f"{MIN_TEST_STARTS} starts")
 
     if args.out:
         out = Path(args.out)
@@ -84,7 +88,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                                          for d in args.run_dirs
                                          for name in (META, METRICS, STATE, LOCK, EVALUATION)])
     # everything is evaluated before anything is written
-    summaries = [evaluate_run(d, starts=args.starts, write=False) for d in args.run_dirs]
+    summaries = [evaluate_run(d, validation_starts=args.validation, test_starts=args.test,
+                              write=False) for d in args.run_dirs]
     text = table(summaries)
     print(text, end="")
     if args.out:
@@ -139,10 +144,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "docs/training.md)")
     p.set_defaults(run=_cmd_train)
 
-    p = sub.add_parser("evaluate", help="evaluate every checkpoint of runs (Table I)")
+    p = sub.add_parser("evaluate", help="the evaluation protocol on runs: a checkpoint chosen "
+                                        "on validation starts, reported on test starts")
     p.add_argument("run_dirs", nargs="+")
-    p.add_argument("--starts", type=positive_int, default=20,
-                   help="randomised starts per checkpoint (default 20)")
+    p.add_argument("--validation", type=positive_int, default=20,
+                   help="validation starts per checkpoint, which choose it (default 20)")
+    p.add_argument("--test", type=positive_int, default=50,
+                   help="test starts per checkpoint, which report it (default 50, at least 50)")
     p.add_argument("--out", help="also write the table to this markdown file")
     p.set_defaults(run=_cmd_evaluate)
 

@@ -6,7 +6,8 @@ A run directory holds everything about one run::
                         installation it ran with (versions, BLAS) and, once trained, the
                         sha256 of the final parameters
     metrics.jsonl       one line per finished episode
-    checkpoints/        the actor every ``checkpoint_every`` episodes (epNNNNN.npz)
+    checkpoints/        the actor every ``checkpoint_every`` episodes and at the end
+                        (epNNNNN.npz)
     state.npz           everything needed to resume (networks, Adam, replay, RNGs)
     learning_curve.png  return and success rate against episodes
 
@@ -91,11 +92,11 @@ class TrainConfig:
     """Everything that decides a run's outcome besides the design and the seed."""
 
     task: str = "A"
-    distribution: str = DEFAULT_DISTRIBUTION  # where episodes start and end (arm.tasks)
     backend: str = "fixed"
     episodes: int = 2000
     seed: int = 0
     design: str = "configs/paper.toml"
+    distribution: str = DEFAULT_DISTRIBUTION  # where episodes start and end (arm.tasks)
     warmup_steps: int = 1000  # uniform random actions before learning starts
     demo_episodes: int = 20  # scripted-controller episodes put in the replay buffer first
     binary_magnet: bool = True  # store the magnet command as executed, -1 or +1
@@ -515,6 +516,7 @@ class Trainer:
                     self._save()
             if not (self.run_dir / STATE).exists() or self.episode % \
                     self.cfg.checkpoint_every:
+                self.save_checkpoint()  # the final policy is always a checkpoint
                 self._save()
         finally:
             metrics.close()

@@ -461,7 +461,7 @@ def test_bad_checkpoint_weights(world, capsys, kind, message, command):
         argv = ["export", "ckpt.npz", "--out", "fw"]
     else:
         _checkpoint(world / "run" / "checkpoints" / "ep00001.npz", actor=_bad_actor(kind))
-        argv = ["evaluate", "run", "--starts", "1"]
+        argv = ["evaluate", "run"]  # (checkpoints are checked before any is evaluated)
     expect_error(world, "ddpg", argv, message, capsys)
 
 
@@ -533,13 +533,12 @@ def test_cosim_waves_equal_to_inputs(world, capsys):
     ("run/metrics.jsonl", "is the same file as a file of run"),
 ])
 def test_evaluate_out_checked_first(world, capsys, out, message):
-    expect_error(world, "ddpg", ["evaluate", "run", "--starts", "1", "--out", out], message,
-                 capsys)
+    expect_error(world, "ddpg", ["evaluate", "run", "--out", out], message, capsys)
 
 
 def test_evaluate_unwritable_out_leaves_evaluation_json(world, capsys):
     (world / "blocker").write_text("")
-    expect_error(world, "ddpg", ["evaluate", "run", "--starts", "1", "--out", "blocker/t.md"],
+    expect_error(world, "ddpg", ["evaluate", "run", "--out", "blocker/t.md"],
                  "cannot write blocker/t.md: blocker is not a directory", capsys)
 
 
@@ -630,9 +629,10 @@ ARGS = [
     ("ddpg", ["train", "--seed", "-1"], "argument --seed: '-1' is not a whole number >= 0"),
     ("arm.scripted", ["--seed", "-1"], "argument --seed: '-1' is not a whole number >= 0"),
     ("arm.render", ["A", "--out", "a.png", "--seed", "-1"], "'-1' is not a whole number >= 0"),
-    ("ddpg", ["evaluate", "run", "--starts", "0"], "argument --starts: '0' is not a whole"),
-    ("ddpg", ["evaluate", "run", "--starts", "-3"], "argument --starts: '-3' is not a whole"),
-    ("ddpg", ["evaluate", "run", "--starts", "x"], "argument --starts: 'x' is not a whole"),
+    ("ddpg", ["evaluate", "run", "--validation", "0"], "argument --validation: '0' is not a"),
+    ("ddpg", ["evaluate", "run", "--validation", "x"], "argument --validation: 'x' is not a"),
+    ("ddpg", ["evaluate", "run", "--test", "-3"], "argument --test: '-3' is not a whole"),
+    ("ddpg", ["evaluate", "run", "--test", "10"], "--test 10: the protocol's test set holds"),
     ("arm.scripted", ["--episodes", "0"], "argument --episodes: '0' is not a whole number"),
     ("arm.scripted", ["--episodes", "-2"], "argument --episodes: '-2' is not a whole number"),
     ("arm.scripted", ["--task", "Q"], "unknown task 'Q'"),

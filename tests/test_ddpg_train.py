@@ -48,7 +48,7 @@ def test_short_run_writes_its_run_directory(tmp_path, backend):
     assert (run / "learning_curve.png").stat().st_size > 1000
     meta = json.loads((run / "train.json").read_text())
     assert meta["config"]["backend"] == backend and "[network]" in meta["design_toml"]
-    summary = evaluate_run(run, starts=2)
+    summary = evaluate_run(run, validation_starts=2, test_starts=2)
     assert [c["episode"] for c in summary["checkpoints"]] == [4, 8, 12]
     assert (run / "evaluation.json").exists()
 
