@@ -14,7 +14,7 @@ import re
 import pytest
 from conftest import ROOT
 
-from ddpg.provenance import RECORDED_PACKAGES, environment_record
+from ddpg.provenance import RECORDED_PACKAGES, environment_record, single_threaded
 from ddpg.train import TrainConfig, Trainer
 
 #: Task A, fixed backend, seed 0, the settings of SHORT_RUN, with requirements.lock installed.
@@ -72,3 +72,23 @@ def test_a_different_seed_gives_a_different_hash(tmp_path):
         assert trainer.updates > 0
         hashes.add(trainer.parameter_hash())
     assert len(hashes) == 2
+
+
+def test_a_run_resumed_in_another_installation_says_so(tmp_path, capsys):
+    cfg = TrainConfig(task="A", backend="fixed", episodes=2, seed=0, warmup_steps=20,
+                      demo_episodes=0, checkpoint_every=1)
+    run = tmp_path / "run"
+    Trainer(cfg, run).train(progress=False)
+    meta = json.loads((run / "train.json").read_text())
+    first = meta["environment"]
+    first["packages"]["mujoco"] = "0.0.1"  # as if trained with another MuJoCo
+    (run / "train.json").write_text(json.dumps(meta))
+    capsys.readouterr()
+    Trainer(TrainConfig(**{**cfg.__dict__, "episodes": 3}), run).train(progress=False)
+    assert "resuming a run that started in another installation (differs in: packages)" in \
+        capsys.readouterr().err
+    meta = json.loads((run / "train.json").read_text())
+    assert meta["environment"] == first
+    with single_threaded():  # (as training records it)
+        assert meta["resumed_environments"] == [environment_record()]
+    assert meta["result"]["episodes"] == 3
