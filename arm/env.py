@@ -79,7 +79,7 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
     Args:
         task: task name ``"A"``..``"F"`` (or a :class:`arm.tasks.Task`).
         distribution: where episodes start and end: ``"wide"`` (default; start and target
-            over +-20 mm, joints +-0.1 rad), ``"paper"`` (the paper's exact tasks: +-3 mm,
+            over +-15 mm, joints +-0.1 rad), ``"paper"`` (the paper's exact tasks: +-3 mm,
             the nominal target, +-0.02 rad), or a :class:`arm.tasks.StartDistribution`.
         render_mode: ``None`` or ``"rgb_array"``.
         control_hz: control rate; must divide the 160 Hz physics rate (e.g. 10, 20, 40 Hz).

@@ -95,7 +95,7 @@ class StartDistribution:
         return self.reach[0] <= math.hypot(float(xy[0]), float(xy[1])) <= self.reach[1]
 
 
-#: ``wide`` (the default) tests a policy: starts and targets over +-20 mm squares, the
+#: ``wide`` (the default) tests a policy: starts and targets over +-15 mm squares, the
 #: arm's start pose over +-0.1 rad per joint. ``paper`` is the paper's tasks as first built
 #: here: the cylinder within +-3 mm of the nominal start (no reach rule: task F's start is
 #: 70.7 mm from the axis), the nominal target, +-0.02 rad.

@@ -215,6 +215,7 @@ class Trainer:
         self.updates = 0
         self.elapsed = 0.0  # training wall time before this process
         self._scripted = None
+        self._meta_now: dict[str, Any] = {}  # train.json as prepare() wrote it
 
     # --- persistence ---------------------------------------------------------------------
 
@@ -534,7 +535,7 @@ def _resumed_meta(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     is then no longer bit-exact with a straight run in either installation)."""
     meta = dict(new)
     first = old.get("environment")
-    if first is None:  # a run from before the installation was recorded
+    if not isinstance(first, dict):  # a run from before the installation was recorded
         return meta
     meta["environment"] = first
     resumed = list(old.get("resumed_environments", []))
