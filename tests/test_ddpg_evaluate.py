@@ -115,3 +115,14 @@ def test_evaluate_cli_errors(tmp_path, tiny_run, capsys):
     assert "distribution 'huge'" in error(["evaluate", str(empty)])
     (empty / "train.json").write_text("{not json")
     assert "train.json is damaged" in error(["evaluate", str(empty)])
+
+
+def test_a_run_from_before_the_distributions_is_evaluated_on_the_paper_tasks(tiny_run,
+                                                                             tmp_path):
+    run = tmp_path / "old"
+    shutil.copytree(tiny_run, run)
+    meta = json.loads((run / "train.json").read_text())
+    del meta["config"]["distribution"]
+    (run / "train.json").write_text(json.dumps(meta))
+    s = evaluate_run(run, validation_starts=1, test_starts=1, write=False)
+    assert s["distribution"] == "paper"
