@@ -86,8 +86,9 @@ def rtl_sources(design_dir: Path) -> list[Path]:
     return rtl_files(design_dir)
 
 
-def _digest(sources: list[Path], sim: str, waves: bool, parameters: dict[str, int]) -> str:
-    h = hashlib.sha256(f"{sim}:{waves}:{sorted(parameters.items())}".encode())
+def _digest(sources: list[Path], sim: str, waves: bool, parameters: dict[str, int],
+            defines: tuple[str, ...] = ()) -> str:
+    h = hashlib.sha256(f"{sim}:{waves}:{sorted(parameters.items())}:{sorted(defines)}".encode())
     for src in sources:
         h.update(src.name.encode())
         h.update(src.read_bytes())
@@ -103,12 +104,21 @@ class Build:
     parameters: tuple[tuple[str, int], ...] = ()
 
 
-def build(design_dir: str | Path, sim: str = "verilator", waves: bool = False) -> Build:
-    """Compile a generated design for ``sim``, or reuse an identical earlier build."""
+# Simulation models of vendor cells the RTL instantiates under a macro, by macro.
+MODELS = {"PECHAIN_ECP5_DSP": Path(__file__).resolve().parent / "models" / "MULT18X18D.v"}
+
+
+def build(design_dir: str | Path, sim: str = "verilator", waves: bool = False,
+          defines: tuple[str, ...] = ()) -> Build:
+    """Compile a generated design for ``sim``, or reuse an identical earlier build;
+    ``defines``: Verilog macros (``PECHAIN_MUL18``, ``PECHAIN_ECP5_DSP``: the multipliers
+    as the ECP5 timing flow synthesises them, the vendor cells from :data:`MODELS`), each
+    set built in its own folder."""
     design = Path(design_dir).resolve()
-    sources = rtl_sources(design)
-    build_dir = design / "sim_build" / (sim + ("-waves" if waves else ""))
-    return build_sources(sources, TOP, build_dir, sim, waves)
+    sources = [MODELS[d] for d in defines if d in MODELS] + rtl_sources(design)
+    name = "-".join([sim, *(["waves"] if waves else []), *(d.lower() for d in defines)])
+    return build_sources(sources, TOP, design / "sim_build" / name, sim, waves,
+                         defines=defines)
 
 
 def build_sources(
@@ -118,8 +128,10 @@ def build_sources(
     sim: str = "verilator",
     waves: bool = False,
     parameters: dict[str, int] | None = None,
+    defines: tuple[str, ...] = (),
 ) -> Build:
-    """Compile ``sources`` with ``top`` (and its parameters), unless already built."""
+    """Compile ``sources`` with ``top`` (its parameters, the macros ``defines``), unless
+    already built."""
     try:
         from cocotb_tools.runner import get_runner
     except ImportError:
@@ -133,7 +145,7 @@ def build_sources(
     params = dict(parameters or {})
     result = Build(sim, waves, build_dir, top, tuple(sorted(params.items())))
     stamp = build_dir / "pechain.stamp"
-    digest = _digest(sources, sim, waves, params)
+    digest = _digest(sources, sim, waves, params, defines)
     if stamp.is_file() and stamp.read_text() == digest:
         return result
     args: list[str] = list(VERILATOR_FLAGS) if sim == "verilator" else []
@@ -153,6 +165,7 @@ def build_sources(
                 build_dir=str(build_dir),
                 build_args=args,
                 parameters=params,
+                defines=dict.fromkeys(defines, 1),
                 timescale=TIMESCALE,
                 waves=waves,
                 always=True,

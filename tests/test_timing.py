@@ -165,12 +165,17 @@ def test_hierarchy_estimate_and_lanes():
                 "connections": {"A": [5, 6], "B": [7, 8]}},
                 "c": {"type": "$mul", "parameters": {"A_WIDTH": "00000000000000000000000000100000",
                                                      "B_WIDTH": "00000000000000000000000000000011"},
-                      "connections": {"A": [5], "B": ["1", "0", "1"]}}}}}}
+                      "connections": {"A": [5], "B": ["1", "0", "1"]}},
+                "d": {"type": "MULT18X18D", "connections": {}}}},
+        "MULT18X18D": {"attributes": {"blackbox": "00000000000000000000000000000001"},
+                       "ports": {}, "cells": {}}}}
     mods = timing.read_hierarchy(doc)
+    assert "MULT18X18D" not in mods   # a vendor cell, not a module of the design
     pe = mods["$paramod$1\\pe_distributive"]
     assert pe.hdlname == "pe_distributive" and pe.params == {"K": "6", "N": "2"}
-    assert pe.mult18 == 4  # a 32 x 32 product is 4 MULT18X18D; the constant product none
-    assert timing.totals(mods, "top") == (2, 4)
+    # a 32 x 32 product is 4 MULT18X18D, the constant product none, the instantiated one 1
+    assert pe.mult18 == 5 and pe.children == {}
+    assert timing.totals(mods, "top") == (2, 5)
     assert timing.sources(mods, "top") == ["pe_distributive.sv", "top.sv"]
     assert timing.instance_counts(mods, "top")["$paramod$1\\pe_distributive"] == 1
     assert timing.LANE_PARAMS["pe_distributive"] == {"K": 1}

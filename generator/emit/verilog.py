@@ -42,6 +42,7 @@ TEMPLATES = "verilog"  # templates/verilog/, packaged as generator.templates
 
 # Parameterised modules, in dependency order: (file stem, purpose).
 _FIXED = [
+    ("fx_mul18", "registered 18 x 18 multiplier (an ECP5 MULT18X18D with PECHAIN_ECP5_DSP)"),
     ("fx_mul", "fixed-point multiplier"),
     ("fx_sat", "saturation to the W-bit range"),
     ("add_tree", "pipelined adder tree of 3-input adds"),
