@@ -182,6 +182,25 @@ def test_icarus_agrees(config):
         _check(plan, computed, run, reuse)
 
 
+@pytest.mark.parametrize(("config", "defines"), [
+    ("two_hidden", ("PECHAIN_MUL18",)),
+    ("two_hidden", ("PECHAIN_MUL18", "PECHAIN_ECP5_DSP")),
+    ("tiny", ("PECHAIN_MUL18", "PECHAIN_ECP5_DSP")),
+])
+def test_ecp5_multipliers_agree(config, defines):
+    """The multipliers as the ECP5 timing flow synthesises them compute the same bits and
+    cycles: PECHAIN_MUL18, products from registered 18 x 18 pieces (a Q8.24 design's
+    operands split in halves; Q4.12 ones are one piece); PECHAIN_ECP5_DSP, the pieces as
+    MULT18X18D blocks (their simulation model, cosim/models)."""
+    plan, out = _design(config)
+    require_iverilog()
+    b = build(out, "icarus", defines=defines)
+    jobs = _standard_jobs(plan, seed=600)
+    runs = run_jobs(b, plan, [(sent, reuse) for sent, reuse, _ in jobs])
+    for (_, reuse, computed), run in zip(jobs, runs, strict=True):
+        _check(plan, computed, run, reuse)
+
+
 def _cli(*args: str):
     return run_python(*args, timeout=600)
 

@@ -50,19 +50,25 @@ def _sources(fmt: str) -> tuple[Path, ...]:
     files = render(elaborate(spec))
     out = ROOT / fmt / "rtl"
     out.mkdir(parents=True, exist_ok=True)
-    names = ["fx_mul.sv", "fx_sat.sv", "add_tree.sv", "pe_distributive.sv", "pe_collective.sv",
-             "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv", "axis_register.sv", "weight_bank.sv",
-             "sample_buffer.sv"]
+    names = ["fx_mul18.sv", "fx_mul.sv", "fx_sat.sv", "add_tree.sv", "pe_distributive.sv",
+             "pe_collective.sv", "pe_outer.sv", "grad_store.sv", "tanh_pwl.sv",
+             "axis_register.sv", "weight_bank.sv", "sample_buffer.sv"]
     for name in names:
         (out / name).write_text(files[name])
     return tuple(out / name for name in names)
 
 
-def _run(fmt: str, top: str, params: dict[str, int], request: dict) -> list[dict[str, int]]:
+# The simulation model of the ECP5 multiplier block fx_mul18 instantiates with PECHAIN_ECP5_DSP.
+MULT18X18D = Path(__file__).resolve().parent.parent / "cosim" / "models" / "MULT18X18D.v"
+
+
+def _run(fmt: str, top: str, params: dict[str, int], request: dict,
+         ecp5_dsp: bool = False) -> list[dict[str, int]]:
     require_iverilog()
-    tag = "_".join(f"{k}{v}" for k, v in sorted(params.items()))
-    b = build_sources(list(_sources(fmt)), top, ROOT / fmt / f"{top}_{tag}", "icarus",
-                      parameters=params)
+    tag = "_".join(f"{k}{v}" for k, v in sorted(params.items())) + ("_ecp5" if ecp5_dsp else "")
+    sources = [*([MULT18X18D] if ecp5_dsp else []), *_sources(fmt)]
+    b = build_sources(sources, top, ROOT / fmt / f"{top}_{tag}", "icarus",
+                      parameters=params, defines=("PECHAIN_ECP5_DSP",) if ecp5_dsp else ())
     return play(b, request, test_module="cosim.tb_pe")["samples"]
 
 
@@ -125,13 +131,16 @@ def test_pe_distributive(fmt, n_in, k, extra):
     params = {"N": n_in, "K": k, "WIDTH": w_, "FRAC": n.frac_bits,
               "NEAREST": int(n.rounding == "nearest"),
               "ACC_WIDTH": pw + math.ceil(math.log2(n_in + 1)), "MUL_LATENCY": MUL_LATENCY,
-              "LEVELS": levels}
+              "LEVELS": levels, "POS": int(levels > 0)}
     samples = _run(fmt, "pe_distributive", params,
-                   {"cycles": cycles, "outputs": ["z"], "drain": depth + 2})
+                   {"cycles": cycles, "outputs": ["z", "pos"], "drain": depth + 2})
     arith = FixedArith(n)
     for t, i in enumerate(issued):
         want = arith.dense(xs[t][None, :], ws[t], bs[t])[0]
         np.testing.assert_array_equal(_unpack(samples[i + depth]["z"], k, w_), want, err_msg=t)
+        want_pos = (want > 0) if levels > 0 else np.zeros(k, dtype=bool)
+        np.testing.assert_array_equal(_unpack(samples[i + depth]["pos"], k, 1) != 0, want_pos,
+                                      err_msg=t)
         if i + 1 < len(cycles) and cycles[i + 1]["en"] == 0:  # held through a bubble
             np.testing.assert_array_equal(_unpack(samples[i + depth + 1]["z"], k, w_), want,
                                           err_msg=t)
@@ -143,11 +152,16 @@ def test_pe_distributive(fmt, n_in, k, extra):
      (2, 2, 1), (5, 2, 0), (6, 2, 0), (7, 2, 0), (19, 2, 1)],
 )
 def test_add_tree(terms, outs, extra):
-    """Exact sums of full-range terms at LEVELS cycles, held through bubbles."""
+    """Exact sums of full-range terms at LEVELS cycles, held through bubbles; with one sum,
+    its z > 0 flag (POS) beside it, on sums that are zero, one and minus one too."""
     width, levels = 13, tree_levels(terms, outs) + extra
     sum_width = width + math.ceil(math.log2(terms)) if terms > 1 else width
     rng = np.random.default_rng(terms * 10 + outs)
     vals = [rng.integers(-(1 << (width - 1)), 1 << (width - 1), size=terms) for _ in range(30)]
+    for i, target in zip(range(2, 30, 4), [0, 1, -1, 0, 1, -1, 0], strict=False):
+        # the last term makes the sum target, where that is in range (else the sum is small)
+        last = target - int(vals[i][:-1].sum())
+        vals[i][-1] = min(max(last, -(1 << (width - 1))), (1 << (width - 1)) - 1)
     valid = [int(rng.random() < 0.7) for _ in range(30)] + [0] * (levels + 1)
     cycles = []
     for c in range(len(valid)):
@@ -155,9 +169,12 @@ def test_add_tree(terms, outs, extra):
         terms_now = vals[c] if c < len(vals) else np.zeros(terms, dtype=np.int64)
         cycles.append({"ce": ce, "terms": _pack(terms_now, width)})
     params = {"TERMS": terms, "WIDTH": width, "SUM_WIDTH": sum_width, "OUTS": outs,
-              "LEVELS": levels}
+              "LEVELS": levels, "POS": int(outs == 1)}
     samples = _run("q4_12", "add_tree", params,
-                   {"cycles": cycles, "outputs": ["sums"], "drain": levels + 2})
+                   {"cycles": cycles, "outputs": ["sums", "pos"], "drain": levels + 2})
+    sums = [int(v.sum()) for v in vals]
+    if outs == 1:  # the flag takes every value, and a zero sum is no positive one
+        assert {s > 0 for s in sums} == {True, False} and 0 in sums
     last = None
     for c in range(len(cycles)):
         if c < len(vals) and valid[c]:
@@ -166,6 +183,7 @@ def test_add_tree(terms, outs, extra):
             continue
         got = _unpack(samples[c + levels]["sums"], outs, sum_width)
         assert got.sum() == last.sum(), c
+        assert samples[c + levels]["pos"] == int(outs == 1 and last.sum() > 0), c
 
 
 @pytest.mark.parametrize(
@@ -413,12 +431,18 @@ def test_tanh_pwl(fmt):
     np.testing.assert_array_equal(got, nx.tanh_pwl(z, n))
 
 
-@pytest.mark.parametrize(("fmt", "latency", "out_reg"),
-                         [("q4_12", 3, 1), ("q4_12n", 3, 1), ("q8_24", 3, 1), ("q8_24n", 3, 1),
-                          ("q8_24n", 2, 1), ("q4_12", 1, 1), ("q8_24n", 2, 0), ("q4_12", 1, 0)])
-def test_fx_mul(fmt, latency, out_reg):
+@pytest.mark.parametrize(("fmt", "latency", "out_reg", "mul18"),
+                         [("q4_12", 3, 1, 0), ("q4_12n", 3, 1, 0), ("q8_24", 3, 1, 0),
+                          ("q8_24n", 3, 1, 0), ("q8_24n", 2, 1, 0), ("q4_12", 1, 1, 0),
+                          ("q8_24n", 2, 0, 0), ("q4_12", 1, 0, 0), ("q8_24", 3, 1, 1),
+                          ("q8_24n", 3, 1, 1), ("q8_24", 2, 0, 1), ("q4_12", 3, 1, 1),
+                          ("q8_24", 3, 1, "ecp5"), ("q4_12n", 3, 1, "ecp5"),
+                          ("q8_24n", 2, 0, "ecp5")])
+def test_fx_mul(fmt, latency, out_reg, mul18):
     """p = mul(a, b) + c, LATENCY cycles after a and b (c one cycle before a registered p,
-    with an unregistered one); with ce low a stage holds."""
+    with an unregistered one); with ce low a stage holds. MUL18: the same from fx_mul18
+    pieces (q8_24: 32-bit operands split in halves, where there is an M register); "ecp5":
+    the pieces as MULT18X18D blocks (PECHAIN_ECP5_DSP, the block's simulation model)."""
     n = FORMATS[fmt]
     rng = np.random.default_rng(9)
     count = 300
@@ -435,9 +459,10 @@ def test_fx_mul(fmt, latency, out_reg):
                        "b": _pack([b[t] if t < count else 0], n.width),
                        "c": _pack([c[i] if 0 <= i < count else 0], pw)})
     params = {"A_WIDTH": n.width, "B_WIDTH": n.width, "FRAC": n.frac_bits,
-              "NEAREST": int(n.rounding == "nearest"), "LATENCY": latency, "OUT_REG": out_reg}
+              "NEAREST": int(n.rounding == "nearest"), "LATENCY": latency, "OUT_REG": out_reg,
+              "MUL18": int(mul18 != 0)}
     samples = _run(fmt, "fx_mul", params, {"cycles": cycles, "outputs": ["p"],
-                                           "drain": latency + 1})
+                                           "drain": latency + 1}, ecp5_dsp=mul18 == "ecp5")
     want = nx.mul(a, b, n) + c
     held = None
     for t in range(count + latency):
