@@ -49,8 +49,10 @@ BUILD_TIME = ("the first build of a design takes about a minute for a small desi
 VERILATOR_FLAGS = ("-O3", "--x-assign", "fast", "--x-initial", "fast", "--unroll-count", "4096",
                    "-Wno-fatal")
 # The wheel ships no precompiled header: include the header instead of using a PCH. A
-# cocotb job is a few ten thousand cycles, so compile time matters more than speed: -O1.
-COCOTB_MAKEFLAGS = "CFG_CXXFLAGS_PCH_I=-include OPT_FAST=-O1 OPT_SLOW=-O0"
+# cocotb job is a few ten thousand cycles, so compile time matters more than speed: -O0
+# (the two_hidden design built in 173 s against 414 s at -O1, on the loaded 2-core machine;
+# the rtl training backend's harness, which runs many jobs, is built optimised).
+COCOTB_MAKEFLAGS = "CFG_CXXFLAGS_PCH_I=-include OPT_FAST=-O0 OPT_SLOW=-O0"
 
 
 def tool_env(makeflags: str = COCOTB_MAKEFLAGS) -> dict[str, str]:
