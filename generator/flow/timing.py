@@ -240,8 +240,8 @@ def read_hierarchy(doc: dict[str, Any]) -> dict[str, Module]:
                 mult += 1
             elif t.startswith("$") and "dff" in t:
                 ff += _param_int(prm.get("WIDTH", 1))
-            elif t.startswith("$mem"):
-                ff += _param_int(prm.get("SIZE", 0)) * _param_int(prm.get("WIDTH", 0))
+            # (a memory is no flip-flops: synth_ecp5 maps it to block or distributed RAM,
+            # and the unit's synthesised counts are checked against the part again)
             elif t == "$mul" and not _constant(c, "A") and not _constant(c, "B"):
                 # (a product with a constant becomes shifts and adds, not a multiplier)
                 a, b = _param_int(prm.get("A_WIDTH", 1)), _param_int(prm.get("B_WIDTH", 1))
