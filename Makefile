@@ -36,9 +36,11 @@ lock:
 demo: $(STAMP)
 	$(BIN)/python -m cosim demo $(CONFIG)
 
+# Everything but the paper-sized whole-kernel cosimulations (marker "paper", about 18 min of
+# Verilator builds on 2 cores), which make cosim runs with the rest of the hardware regression.
 test: $(STAMP) tools
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "not paper"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

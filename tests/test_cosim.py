@@ -39,8 +39,8 @@ pytestmark = [pytest.mark.hardware, pytest.mark.rtl]
 
 ROOT = Path("build/cosim")
 ALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest",
-       pytest.param("paper", marks=pytest.mark.slow),
-       pytest.param("paper_wide", marks=pytest.mark.slow)]
+       pytest.param("paper", marks=[pytest.mark.slow, pytest.mark.paper]),
+       pytest.param("paper_wide", marks=[pytest.mark.slow, pytest.mark.paper])]
 SMALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest"]
 
 
