@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -50,6 +51,16 @@ TASKS: dict[str, Task] = {
 TASK_NAMES: tuple[str, ...] = tuple(TASKS)
 
 
+T = TypeVar("T")
+
+
+def _lookup(name: object, table: dict[str, T], fold: Callable[[str], str], error: str) -> T:
+    """``table[fold(name.strip())]``, or a ValueError with ``error`` for anything else."""
+    if not isinstance(name, str) or fold(name.strip()) not in table:
+        raise ValueError(error)
+    return table[fold(name.strip())]
+
+
 def get_task(name: str | Task) -> Task:
     """Look a task up by name (case-insensitive); a :class:`Task` is passed through.
 
@@ -58,9 +69,8 @@ def get_task(name: str | Task) -> Task:
     """
     if isinstance(name, Task):
         return name
-    if not isinstance(name, str) or name.strip().upper() not in TASKS:
-        raise ValueError(f"unknown task {name!r}; allowed tasks are {', '.join(TASK_NAMES)}")
-    return TASKS[name.strip().upper()]
+    return _lookup(name, TASKS, str.upper, f"unknown task {name!r}; allowed tasks are "
+                   f"{', '.join(TASK_NAMES)}")
 
 
 @dataclass(frozen=True)
@@ -119,10 +129,8 @@ def get_distribution(name: str | StartDistribution) -> StartDistribution:
     """
     if isinstance(name, StartDistribution):
         return name
-    if not isinstance(name, str) or name.strip().lower() not in DISTRIBUTIONS:
-        raise ValueError(f"unknown start distribution {name!r}; allowed: "
-                         f"{', '.join(DISTRIBUTION_NAMES)}")
-    return DISTRIBUTIONS[name.strip().lower()]
+    return _lookup(name, DISTRIBUTIONS, str.lower, f"unknown start distribution {name!r}; "
+                   f"allowed: {', '.join(DISTRIBUTION_NAMES)}")
 
 
 def draw_point(rng: np.random.Generator, centre: np.ndarray, half_width: float,

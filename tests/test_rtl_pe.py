@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from conftest import require_iverilog
 
-from cosim.sim import build_sources, play
+from cosim.sim import MODELS, build_sources, play
 from generator.contract import numerics as nx
 from generator.contract.kernel import FixedArith
 from generator.contract.spec import NumericSpec, load_spec
@@ -59,7 +59,7 @@ def _sources(fmt: str) -> tuple[Path, ...]:
 
 
 # The simulation model of the ECP5 multiplier block fx_mul18 instantiates with PECHAIN_ECP5_DSP.
-MULT18X18D = Path(__file__).resolve().parent.parent / "cosim" / "models" / "MULT18X18D.v"
+MULT18X18D = MODELS["PECHAIN_ECP5_DSP"]
 
 
 def _run(fmt: str, top: str, params: dict[str, int], request: dict,
