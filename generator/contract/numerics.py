@@ -28,7 +28,8 @@ Raw = np.ndarray  # int64 array of raw values
 def quantize(x: float | np.ndarray, n: NumericSpec) -> np.ndarray:
     """Host-side float -> raw: round half up to the nearest LSB, then saturate."""
     scaled = np.floor(np.asarray(x, dtype=np.float64) * float(1 << n.frac_bits) + 0.5)
-    clipped = np.clip(scaled, n.raw_min, n.raw_max)
+    # np.clip's semantics (NaN stays NaN), without its wrapper's cost on small arrays
+    clipped = np.minimum(np.maximum(scaled, float(n.raw_min)), float(n.raw_max))
     return clipped.astype(np.int64)
 
 
