@@ -54,7 +54,9 @@ EXE = "stream_harness"
 MAGIC, VERSION = 0x4E484350, 1  # "PCHN", protocol version
 
 # Speed matters here (a job is ten thousand cycles or more): optimise the model fully.
-VERILATOR_ARGS = (*VERILATOR_FLAGS, "--top-module", TOP)
+# The model's C++ class is Vpechain_top whatever the design's top module is called (its
+# module prefix), so one harness source serves every design.
+VERILATOR_ARGS = (*VERILATOR_FLAGS, "--prefix", f"V{TOP}")
 CXX_OPT = "-O2"
 
 
@@ -109,8 +111,10 @@ def build_harness(design_dir: str | Path, root: Path = BUILD_ROOT) -> Path:
     """The harness executable of a generated design, compiled unless already cached."""
     design, root = Path(design_dir).resolve(), Path(root).resolve()
     sources = rtl_sources(design)
-    words = load_design(design).spec.hardware.stream_words
-    h = hashlib.sha256(f"{VERILATOR_ARGS}:{CXX_OPT}:{words}".encode())
+    elaborated = load_design(design)
+    words = elaborated.spec.hardware.stream_words
+    args = (*VERILATOR_ARGS, "--top-module", elaborated.top)
+    h = hashlib.sha256(f"{args}:{CXX_OPT}:{words}".encode())
     h.update(_verilator_version().encode())
     h.update(HARNESS_SOURCE.read_bytes())
     for src in sources:
@@ -123,7 +127,7 @@ def build_harness(design_dir: str | Path, root: Path = BUILD_ROOT) -> Path:
         if stamp.is_file() and stamp.read_text() == digest and exe.is_file():
             return exe
         out.mkdir(parents=True, exist_ok=True)
-        cmd = ["verilator", "--cc", "--exe", "--build", "-j", "2", *VERILATOR_ARGS,
+        cmd = ["verilator", "--cc", "--exe", "--build", "-j", "2", *args,
                "-CFLAGS", f"{CXX_OPT} -DPECHAIN_WORDS={words}",
                "--Mdir", str(out / "obj"), "-o", str(exe),
                *[str(s) for s in sources], str(HARNESS_SOURCE)]

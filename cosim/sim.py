@@ -22,7 +22,7 @@ from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_write_text
 from generator.contract.progress import heartbeat, tool_failure
 from generator.hw.design import TOP
-from generator.hw.manifest import rtl_files
+from generator.hw.manifest import design_top, rtl_files
 
 SIMULATORS = ("verilator", "icarus")
 TIMESCALE = ("1ns", "1ps")
@@ -119,7 +119,7 @@ def build(design_dir: str | Path, sim: str = "verilator", waves: bool = False,
     design = Path(design_dir).resolve()
     sources = [MODELS[d] for d in defines if d in MODELS] + rtl_sources(design)
     name = "-".join([sim, *(["waves"] if waves else []), *(d.lower() for d in defines)])
-    return build_sources(sources, TOP, design / "sim_build" / name, sim, waves,
+    return build_sources(sources, design_top(design), design / "sim_build" / name, sim, waves,
                          defines=defines)
 
 

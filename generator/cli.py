@@ -109,7 +109,8 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     for t in targets:
         how = " per module" if args.per_module else ""
         with heartbeat(f"synthesising {design} for {t} with yosys ({exe}): "
-                       f"{synth.TARGETS[t][0]}{how}", SYNTH_TIME, short=f"synthesising {t}"):
+                       f"{synth.TARGETS[t][0].format(top=elaborated.top)}{how}", SYNTH_TIME,
+                       short=f"synthesising {t}"):
             res = synth.run_yosys(design, t, timeout=args.timeout, yosys=args.yosys,
                                   per_module=args.per_module, jobs=args.jobs)
         print(f"  {res['dsp']:g} DSP ({res['dsp_unit']}), {res['lut']} LUT ({res['lut_unit']}), "

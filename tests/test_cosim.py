@@ -182,6 +182,23 @@ def test_icarus_agrees(config):
         _check(plan, computed, run, reuse)
 
 
+def test_prefixed_design_runs_bit_exact(tmp_path):
+    """A design with a module prefix (its top is x_pechain_top) builds and runs from its
+    manifest like any other: the flows take the top's name from there."""
+    tiny = load_spec("configs/tiny.toml")
+    spec = dataclasses.replace(tiny, hardware=dataclasses.replace(tiny.hardware,
+                                                                 module_prefix="x_"))
+    design = elaborate(spec)
+    write_design(design, tmp_path / "d")
+    require_iverilog()
+    b = build(tmp_path / "d", "icarus")
+    assert b.top == "x_pechain_top"
+    jobs = _standard_jobs(design.plan, seed=700)
+    runs = run_jobs(b, design.plan, [(sent, reuse) for sent, reuse, _ in jobs])
+    for (_, reuse, computed), run in zip(jobs, runs, strict=True):
+        _check(design.plan, computed, run, reuse)
+
+
 @pytest.mark.parametrize(("config", "defines"), [
     ("two_hidden", ("PECHAIN_MUL18",)),
     ("two_hidden", ("PECHAIN_MUL18", "PECHAIN_ECP5_DSP")),

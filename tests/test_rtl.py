@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -57,6 +58,94 @@ def test_verilator_lint_wall_is_silent(designs, config):
         capture_output=True, text=True, timeout=300, env=env,
     )
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-4000:]
+
+
+def _prefixed(config: str, prefix: str):
+    spec = load_spec(f"configs/{config}.toml")
+    return dataclasses.replace(spec, hardware=dataclasses.replace(spec.hardware,
+                                                                 module_prefix=prefix))
+
+
+# Both designs' tops side by side in one wrapper (each a 32-bit stream).
+_BOTH = """module both (input wire clk, input wire rst, input wire [1:0] s_valid,
+                     input wire [63:0] s_data, input wire [1:0] s_last,
+                     input wire [1:0] m_ready, output wire [3:0] ready_valid_last,
+                     output wire [63:0] m_data, output wire [1:0] m_last);
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [1:0] s_ready, m_valid;
+    /* verilator lint_on UNUSEDSIGNAL */
+    TOP_A u_a (.clk(clk), .rst(rst), .s_axis_tdata(s_data[31:0]), .s_axis_tvalid(s_valid[0]),
+               .s_axis_tready(s_ready[0]), .s_axis_tlast(s_last[0]),
+               .m_axis_tdata(m_data[31:0]), .m_axis_tvalid(m_valid[0]),
+               .m_axis_tready(m_ready[0]), .m_axis_tlast(m_last[0]));
+    TOP_B u_b (.clk(clk), .rst(rst), .s_axis_tdata(s_data[63:32]), .s_axis_tvalid(s_valid[1]),
+               .s_axis_tready(s_ready[1]), .s_axis_tlast(s_last[1]),
+               .m_axis_tdata(m_data[63:32]), .m_axis_tvalid(m_valid[1]),
+               .m_axis_tready(m_ready[1]), .m_axis_tlast(m_last[1]));
+    assign ready_valid_last = {s_ready, m_valid};
+endmodule
+"""
+
+
+@pytest.mark.rtl
+def test_two_designs_with_module_prefixes_elaborate_together(tmp_path):
+    """hardware.module_prefix goes before every module name (and file name), so two
+    designs share one Verilator model; without prefixes their modules collide."""
+    def lint(prefixes: tuple[str, str]) -> subprocess.CompletedProcess:
+        sources = []
+        for config, prefix in zip(("tiny", "q6_10"), prefixes, strict=True):
+            out = tmp_path / f"{config}-{prefix or 'none'}"
+            design = elaborate(_prefixed(config, prefix))
+            write_design(design, out)
+            assert design.top == f"{prefix}{TOP}"
+            sources += _sources(out)
+        wrapper = tmp_path / f"wrap-{'-'.join(prefixes)}" / "both.sv"
+        wrapper.parent.mkdir()
+        wrapper.write_text(_BOTH.replace("TOP_A", f"{prefixes[0]}{TOP}")
+                           .replace("TOP_B", f"{prefixes[1]}{TOP}"))
+        env = tool_env()
+        return subprocess.run(
+            [shutil.which("verilator", path=env["PATH"]) or "verilator", "--lint-only",
+             "-Wall", "--top-module", "both", *sources, str(wrapper)],
+            capture_output=True, text=True, timeout=300, env=env)
+
+    proc = lint(("a_", "b_"))
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-4000:]
+    clash = lint(("", ""))
+    assert clash.returncode != 0 and "Duplicate declaration of module" in clash.stderr
+
+
+def test_module_prefix_renames_modules_and_files_only():
+    """With a prefix, every module declaration and instance of a generated module carries
+    it, the files are named after their modules, and nothing else changes; without one
+    the RTL is what it always was (the config hash included)."""
+    plain = render(elaborate(load_spec("configs/tiny.toml")))
+    spec = _prefixed("tiny", "x7_")
+    fixed = render(elaborate(spec))
+    assert sorted(fixed) == sorted(f"x7_{n}" for n in plain)
+    modules = {m for text in plain.values() for m in re.findall(r"^module (\w+)", text, re.M)}
+    assert len(modules) == len([n for n in plain if n.endswith(".sv")])
+    for name, text in plain.items():
+        other = fixed[f"x7_{name}"]
+        assert re.findall(r"^module (\w+)", other, re.M) == \
+            [f"x7_{m}" for m in re.findall(r"^module (\w+)", text, re.M)]
+        names = "|".join(modules)
+        undo = re.sub(rf"\bx7_({names})\b", r"\1", other)
+        undo = undo.replace(spec.config_hash()[:16], load_spec("configs/tiny.toml")
+                            .config_hash()[:16])
+        assert undo == text, name
+    assert load_spec("configs/tiny.toml").to_dict()["hardware"].get("module_prefix") is None
+
+
+@pytest.mark.parametrize("prefix", ["1a", "a-b", "a b", "x" * 25, 3])
+def test_bad_module_prefix_is_a_clear_error(tmp_path, prefix):
+    cfg = tmp_path / "bad.toml"
+    text = Path("configs/tiny.toml").read_text()
+    value = json.dumps(prefix)
+    cfg.write_text(text.replace("[hardware]", f"[hardware]\nmodule_prefix = {value}", 1))
+    proc = run_python("-m", "generator", "generate", str(cfg), "--out", str(tmp_path / "d"))
+    assert_cli_error(proc, "is not a valid module prefix")
+    assert not (tmp_path / "d").exists()
 
 
 @pytest.mark.rtl

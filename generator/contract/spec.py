@@ -66,6 +66,7 @@ class NumericSpec:
 
 STREAM_WORD_BITS = 32  # one raw value per 32-bit stream word, sign-extended
 MAX_STREAM_BITS = 1024
+MAX_PREFIX = 24  # characters of hardware.module_prefix
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,9 @@ class HardwareSpec:
     k_auto: bool = False
     dsp_budget: int = 0
     device: str = ""
+    # prepended to the name of every generated module ("" = none), so two designs with
+    # different prefixes elaborate together in one simulation or synthesis
+    module_prefix: str = ""
 
     @property
     def stream_words(self) -> int:
@@ -137,6 +141,8 @@ class DesignSpec:
         hw = d["hardware"]
         for key in ("k_auto", "dsp_budget", "device"):
             del hw[key]
+        if not self.hardware.module_prefix:  # (configs from before the prefix hash as then)
+            del hw["module_prefix"]
         if self.hardware.k_auto:  # the config's form: the K are chosen again, identically
             hw["k"] = "auto"
             del hw["k_pass"]
@@ -178,6 +184,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, Any]]] = {
         "stream_bits": ("posint", 32),
         "dsp_budget": ("posint", 0),
         "device": ("str", ""),
+        "module_prefix": ("prefix", ""),
     },
 }
 _REQUIRED_SECTIONS = ("network", "numeric")
@@ -193,6 +200,13 @@ def _check_kind(section: str, key: str, kind: str, value: Any) -> Any:
     if kind == "str":
         if not isinstance(value, str) or not value:
             raise ConfigError(f"'{where}' must be a non-empty string, got {value!r}")
+        return value
+    if kind == "prefix":
+        if not isinstance(value, str) or (value and not is_name(value)) or \
+                len(value) > MAX_PREFIX:
+            raise ConfigError(f"'{where}' = {value!r} is not a valid module prefix; allowed: "
+                              f"\"\" (none) or a letter, then letters, digits or '_', at most "
+                              f"{MAX_PREFIX} characters (e.g. \"paper_\")")
         return value
     if kind == "name":
         if not is_name(value):

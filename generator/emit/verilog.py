@@ -23,7 +23,7 @@ from generator.contract.files import atomic_write_text
 from generator.contract.layout import GRAD, param_shapes, parse_key
 from generator.hw import postops
 from generator.hw.cycles import cycle_report
-from generator.hw.design import Design
+from generator.hw.design import Design, module_name
 from generator.hw.manifest import MANIFEST, manifest
 from generator.hw.pipeline import MUL_LATENCY, POST_MUL_LATENCY
 from generator.hw.plan import Dot, Operand, Pass, Plan, WeightTap, buffers_read
@@ -459,6 +459,7 @@ def render(design: Design) -> dict[str, str]:
     plan = design.plan
     spec, n = plan.spec, plan.spec.numeric
     env = _environment()
+    env.globals["mp"] = spec.hardware.module_prefix  # before every module name (macros too)
     common = {
         "version": __version__, "config_name": spec.name, "config_hash": spec.config_hash(),
         "width": n.width, "frac": n.frac_bits, "nearest": int(n.rounding == "nearest"),
@@ -466,17 +467,17 @@ def render(design: Design) -> dict[str, str]:
     }
     files: dict[str, str] = {}
 
-    def emit(stem: str, template: str, purpose: str, **ctx: Any) -> None:
-        name = f"{stem}.sv"
+    def emit(module: str, template: str, purpose: str, **ctx: Any) -> None:
+        name = f"{module}.sv"  # one module per file, named after it
         files[name] = env.get_template(template).render(
             file_name=name, purpose=purpose, template=template, **common, **ctx
         )
 
     for stem, purpose in _FIXED:
-        emit(stem, f"{stem}.sv.j2", purpose)
+        emit(module_name(spec, stem), f"{stem}.sv.j2", purpose)
 
     table = [int(v) for v in nx.tanh_table(n)]
-    emit("tanh_pwl", "tanh_pwl.sv.j2", "piecewise-linear tanh", table=table,
+    emit(module_name(spec, "tanh_pwl"), "tanh_pwl.sv.j2", "piecewise-linear tanh", table=table,
          segments=n.tanh_segments, shift=n.tanh_index_shift,
          index_bits=max(1, int(math.log2(n.tanh_segments))),
          range_raw=int(n.tanh_range * n.one), range_str=f"{n.tanh_range:g}",
@@ -487,8 +488,8 @@ def render(design: Design) -> dict[str, str]:
     beat_bits = stream_layout(plan).beat_bits
     views = [_PassView(plan, p, rams, offsets) for p in plan.passes]
     for v in views:
-        emit(v.module, "pass.sv.j2", f"{v.summary} of the PE chain", p=v.context(),
-             words=spec.hardware.stream_words, beat_width=beat_bits)
+        emit(module_name(spec, v.module), "pass.sv.j2", f"{v.summary} of the PE chain",
+             p=v.context(), words=spec.hardware.stream_words, beat_width=beat_bits)
 
     emit(design.top, "top.sv.j2", "top level: AXI4-Stream job interface and the PE chain",
          top=design.top, **_top_context(plan, views, rams, offsets))

@@ -34,14 +34,14 @@ from generator.hw.manifest import read_manifest
 
 from .resources import fits, needs
 
-# target -> (Yosys synthesis command, what it models)
+# target -> (Yosys synthesis command, {top} the design's top module; what it models)
 TARGETS: dict[str, tuple[str, str]] = {
-    "xc7": (f"synth_xilinx -top {TOP} -family xc7 -flatten",
+    "xc7": ("synth_xilinx -top {top} -family xc7 -flatten",
             "Xilinx 7-series (synth_xilinx -family xc7: LUT6, FDRE, DSP48E1, RAMB18E1/36E1)"),
-    "cyclonev": (f"synth_intel_alm -top {TOP} -family cyclonev",
+    "cyclonev": ("synth_intel_alm -top {top} -family cyclonev",
                  "Intel Cyclone V (synth_intel_alm -family cyclonev: ALUTs, MISTRAL_FF, "
                  "variable-precision DSP, M10K)"),
-    "generic": (f"synth -top {TOP} -flatten",
+    "generic": ("synth -top {top} -flatten",
                 "generic gates (synth: no hard multipliers, every product in logic)"),
 }
 
@@ -156,7 +156,7 @@ def _yosys(exe: Path, script: str, cwd: Path, timeout: float | None, what: str,
     return time.monotonic() - start
 
 
-def _top_children(stat_json: str) -> dict[str, int]:
+def _top_children(stat_json: str, top: str) -> dict[str, int]:
     """The modules the top instantiates, with their instance counts, from ``stat -json``
     of the elaborated design (module names as Yosys spells them, without the leading
     backslash of a plain name)."""
@@ -164,41 +164,41 @@ def _top_children(stat_json: str) -> dict[str, int]:
     stat_json = re.sub(r",(\s*)}\s*$", r"\1}", stat_json)
     try:
         modules = json.loads(stat_json)["modules"]
-        top = modules["\\" + TOP]["num_cells_by_type"]
+        cells = modules["\\" + top]["num_cells_by_type"]
     except (ValueError, KeyError, TypeError) as err:
         raise ConfigError(f"cannot read the elaborated design's statistics: {err}") from None
     names = {m.removeprefix("\\") for m in modules}
-    return {t.removeprefix("\\"): int(n) for t, n in top.items()
+    return {t.removeprefix("\\"): int(n) for t, n in cells.items()
             if t.removeprefix("\\") in names}
 
 
-def _synth_per_module(exe: Path, rtl: Path, names: list[str], target: str, out: Path,
-                      timeout: float | None, jobs: int) -> dict[str, Any]:
+def _synth_per_module(exe: Path, rtl: Path, names: list[str], top: str, target: str,
+                      out: Path, timeout: float | None, jobs: int) -> dict[str, Any]:
     """Out-of-context synthesis: each module the top instantiates on its own (its own
     submodules flattened into it), then the top with those modules as black boxes; the
     design's cells are the top's plus each module's times its instance count. Memory is
     bounded by the largest module, the runs go in parallel, and nothing is optimised
     across the top's module boundaries."""
-    command, _ = TARGETS[target]
+    command = TARGETS[target][0].format(top=top)
     # Elaborate once (the slow part for large designs); every run reads the result.
     units = out / "units"
     units.mkdir(parents=True, exist_ok=True)
     elab, elab_stat = f"elab_{target}.il", f"elab_{target}.json"
-    _yosys(exe, f"read_verilog -sv {' '.join(names)}; hierarchy -top {TOP}; "
+    _yosys(exe, f"read_verilog -sv {' '.join(names)}; hierarchy -top {top}; "
                 # (no top for stat: Yosys 0.23 then writes a text hierarchy into the JSON)
                 f"write_rtlil {elab}; setattr -mod -unset top; tee -q -o {elab_stat} stat -json",
            rtl, timeout,
            f"elaborating {rtl}", units / "elab.log")
-    children = _top_children((rtl / elab_stat).read_text(encoding="utf-8"))
+    children = _top_children((rtl / elab_stat).read_text(encoding="utf-8"), top)
     (rtl / elab_stat).unlink()
     flow = command.split(" -top ")[0]
-    flags = command.split(f" -top {TOP}")[1]
+    flags = command.split(f" -top {top}")[1]
     ordered = sorted(children)
     read = f"read_rtlil {elab}"
     scripts = {f"m{i:02d}": (f"{read}; {flow} -top {child}{flags}{OUT_OF_CONTEXT[target]}",
                              child)
                for i, child in enumerate(ordered)}
-    scripts["top"] = (f"{read}; blackbox {' '.join(ordered)}; {command}", TOP)
+    scripts["top"] = (f"{read}; blackbox {' '.join(ordered)}; {command}", top)
 
     def one(key: str) -> tuple[str, float]:
         script, _ = scripts[key]
@@ -245,11 +245,12 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     if missing:
         raise ConfigError(f"{design}: RTL file rtl/{missing[0]} is missing; regenerate the design")
     exe = resolve_yosys(yosys)
-    command, _ = TARGETS[target]
+    top = man.get("top", TOP)
+    command = TARGETS[target][0].format(top=top)
     out = design / "synth" / target
     out.mkdir(parents=True, exist_ok=True)
     if per_module:
-        split = _synth_per_module(exe, rtl, names, target, out, timeout, jobs)
+        split = _synth_per_module(exe, rtl, names, top, target, out, timeout, jobs)
         cells, seconds, flow = split["cells"], split["seconds"], split["flow"]
         atomic_write_text(out / "stat.json", json.dumps(
             {"design": {"num_cells_by_type": dict(sorted(cells.items()))},

@@ -495,6 +495,8 @@ class _Flow:
         self.router = router
         self.progress, self.only = progress, only
         self.man = read_manifest(design)
+        hw = self.man["spec"].get("hardware")
+        self.prefix = str(hw.get("module_prefix", "")) if isinstance(hw, dict) else ""
         self.out = design / "timing" / target.name
         self.work = self.out / "work"
         self.yosys, self.pnr = resolve_tools(target.name)
@@ -556,7 +558,7 @@ class _Flow:
 
     def lane(self, unit: Unit) -> Unit | None:
         """``unit`` with the parameters of one lane (:data:`LANE_PARAMS`), or None."""
-        lane = LANE_PARAMS.get(unit.hdlname)
+        lane = LANE_PARAMS.get(unit.hdlname.removeprefix(self.prefix))
         if not lane or all(unit.params.get(k) == str(v) for k, v in lane.items()) or \
                 any(k not in unit.params for k in lane):
             return None

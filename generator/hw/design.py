@@ -15,7 +15,13 @@ from generator.contract.spec import DesignSpec, load_spec
 from .autok import Choice, choose_k, with_k
 from .plan import Plan, build_plan
 
-TOP = "pechain_top"  # the top module of every generated design
+TOP = "pechain_top"  # the top module of a generated design, after its module prefix
+
+
+def module_name(spec: DesignSpec, base: str) -> str:
+    """The generated module ``base`` (``grad_store``, ``pechain_top``) of ``spec``'s design:
+    its name with the design's ``hardware.module_prefix`` in front."""
+    return spec.hardware.module_prefix + base
 
 
 @dataclass(frozen=True)
@@ -23,7 +29,7 @@ class Design:
     spec: DesignSpec  # every pass's K explicit (k = "auto" resolved into k_pass)
     plan: Plan
     choice: Choice | None = None  # the auto-K search, when the config asked for one
-    top: str = TOP
+    top: str = TOP  # module_name(spec, TOP)
 
 
 def elaborate(spec: DesignSpec) -> Design:
@@ -32,7 +38,7 @@ def elaborate(spec: DesignSpec) -> Design:
     if spec.hardware.k_auto:
         choice = choose_k(spec)
         spec = with_k(spec, choice.k)
-    return Design(spec, build_plan(spec), choice)
+    return Design(spec, build_plan(spec), choice, module_name(spec, TOP))
 
 
 def load_config(path: str | Path) -> Design:

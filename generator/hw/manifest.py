@@ -11,12 +11,13 @@ from typing import Any
 
 from generator import __version__
 from generator.contract.errors import ConfigError
+from generator.contract.files import NAME_RULE, is_name
 from generator.contract.layout import output_shapes, param_shapes
 from generator.contract.spec import spec_from_dict
 
 from .autok import choice_record
 from .cycles import cycle_report
-from .design import Design, elaborate
+from .design import TOP, Design, elaborate
 from .devices import estimates
 from .stream import Status
 
@@ -120,7 +121,15 @@ def read_manifest(design_dir: str | Path) -> dict[str, Any]:
         raise ConfigError(f"cannot read {path}: {err}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
         raise ConfigError(f"{path} has no design spec ('spec'); regenerate the design")
+    if "top" in doc and not is_name(doc["top"]):  # it reaches tool command lines
+        raise ConfigError(f"{path}: 'top' = {doc['top']!r} is not a module name; allowed: "
+                          f"{NAME_RULE}; regenerate the design")
     return doc
+
+
+def design_top(design_dir: str | Path) -> str:
+    """The top module of a generated design folder (its manifest's ``top``)."""
+    return read_manifest(design_dir).get("top", TOP)
 
 
 def load_design(design_dir: str | Path) -> Design:
