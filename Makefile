@@ -36,11 +36,12 @@ lock:
 demo: $(STAMP)
 	$(BIN)/python -m cosim demo $(CONFIG)
 
-# Everything but the paper-sized whole-kernel cosimulations (marker "paper", about 18 min of
-# Verilator builds on 2 cores), which make cosim runs with the rest of the hardware regression.
+# Everything but the long hardware runs (marker "extended": the paper-sized whole-kernel
+# cosimulations, about 18 min of Verilator builds on 2 cores, and a traced Verilator build),
+# which make cosim runs with the rest of the hardware regression.
 test: $(STAMP) tools
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -m "not paper"
+	$(BIN)/python -m pytest -q -m "not extended"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -39,8 +39,8 @@ pytestmark = [pytest.mark.hardware, pytest.mark.rtl]
 
 ROOT = Path("build/cosim")
 ALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest",
-       pytest.param("paper", marks=[pytest.mark.slow, pytest.mark.paper]),
-       pytest.param("paper_wide", marks=[pytest.mark.slow, pytest.mark.paper])]
+       pytest.param("paper", marks=[pytest.mark.slow, pytest.mark.extended]),
+       pytest.param("paper_wide", marks=[pytest.mark.slow, pytest.mark.extended])]
 SMALL = ["tiny", "two_hidden", "odd", "q6_10", "nearest"]
 
 
@@ -222,13 +222,18 @@ def _cli(*args: str):
     return run_python(*args, timeout=600)
 
 
-def test_cosim_run_cli_with_waves(tmp_path):
+# Verilator's traced build of even the tiny design takes about 3 minutes: make cosim runs it.
+@pytest.mark.parametrize("sim", [pytest.param("verilator", marks=pytest.mark.extended),
+                                 "icarus"])
+def test_cosim_run_cli_with_waves(tmp_path, sim):
     _, design = _design("tiny")
+    if sim == "icarus":
+        require_iverilog()
     inputs, out = tmp_path / "in.npz", tmp_path / "out.npz"
     assert _cli("-m", "generator", "inputs", "configs/tiny.toml", "--seed", "5",
                 "--full-range", "--out", str(inputs)).returncode == 0
     proc = _cli("-m", "cosim", "run", str(design), "--inputs", str(inputs), "--out", str(out),
-                "--waves")
+                "--waves", "--sim", sim)
     assert proc.returncode == 0, proc.stderr[-3000:]
     spec = load_spec("configs/tiny.toml")
     from generator.contract.npzio import load_job
@@ -241,8 +246,13 @@ def test_cosim_run_cli_with_waves(tmp_path):
         rep = cycle_report(build_plan(spec))
         assert int(data["cycles_compute"]) == rep.compute
         assert int(data["cycles_job"]) == rep.job
-    vcd = out.with_suffix(".vcd")
-    assert vcd.is_file() and b"$enddefinitions" in vcd.read_bytes()[:5_000_000]
+    if sim == "verilator":
+        vcd = out.with_suffix(".vcd")
+        assert vcd.is_file() and b"$enddefinitions" in vcd.read_bytes()[:5_000_000]
+    else:  # Icarus writes FST: a header block (type 0) of 329 bytes, then the rest
+        fst = out.with_suffix(".fst")
+        head = fst.read_bytes()[:9]
+        assert head[0] == 0 and int.from_bytes(head[1:9], "big") == 329
 
 
 def test_cosim_run_cli_errors(tmp_path):
