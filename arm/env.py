@@ -17,7 +17,15 @@ import numpy as np
 
 from arm import observation
 from arm.model import ModelIndex, load_model
-from arm.reward import RewardInputs, RewardTerms, RewardWeights, compute_reward
+from arm.reward import (
+    COS_UPRIGHT,
+    REST_HEIGHT_TOL,
+    REST_SPEED,
+    RewardInputs,
+    RewardTerms,
+    RewardWeights,
+    compute_reward,
+)
 from arm.tasks import (
     DEFAULT_DISTRIBUTION,
     StartDistribution,
@@ -36,11 +44,11 @@ ACTION_SIZE = MAGNET_ACTION + 1
 #: puts the magnet face 146 mm above the table at x = 120 mm.
 HOME_POSE = np.zeros(4)
 
-# "Resting on the table": centre within 2 mm of its settled height, axis within 10 degrees of
-# vertical, speed below 2 cm/s.
-_REST_HEIGHT_TOL = 0.002
-_COS_UPRIGHT = math.cos(math.radians(10.0))
-_REST_SPEED = 0.02
+# "Resting on the table" (arm.reward): centre within 2 mm of its settled height, axis within 10
+# degrees of vertical, speed below 2 cm/s.
+_REST_HEIGHT_TOL = REST_HEIGHT_TOL
+_COS_UPRIGHT = COS_UPRIGHT
+_REST_SPEED = REST_SPEED
 # Physics steps run at reset (arm held by its servos) so the cylinder settles into the table.
 _SETTLE_STEPS = 48
 
@@ -74,7 +82,8 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Episodes terminate on success (see :func:`arm.reward.is_success`) and are truncated after
     ``episode_steps`` control steps.  ``info`` carries eq. (1)'s components ``r1..r4``, its plain
-    value ``eq1``, the shaping terms, ``is_success``, ``carried`` and ``task``.
+    value ``eq1``, the shaping terms, ``is_success``, ``carried`` and ``task``; after a step
+    also ``executed_action`` (:func:`executed_action`: the magnet command as executed, +-1).
 
     Args:
         task: task name ``"A"``..``"F"`` (or a :class:`arm.tasks.Task`).
@@ -157,6 +166,7 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         self._carried = False
         self._rest_height = self.index.cylinder_half_height
         self._place_initial = 0.0
+        self._inputs: RewardInputs | None = None  # what the last step's reward was made of
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
@@ -196,7 +206,9 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         self._steps += 1
         obs, terms = self._measure()
         truncated = self._steps >= self.episode_steps and not terms.is_success
-        return obs, terms.reward, terms.is_success, truncated, self._info(terms)
+        info = self._info(terms)
+        info["executed_action"] = executed_action(a)
+        return obs, terms.reward, terms.is_success, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -269,19 +281,17 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
             # Let go and lying still away from the target (upright or not): carrying must
             # start over, so lift-drop-push does not count as carrying it to the target.
             self._carried = False
-        terms = compute_reward(
-            RewardInputs(
-                reach=reach,
-                tilt=tilt,
-                place=place,
-                place_initial=self._place_initial,
-                lift=lift,
-                carried=self._carried,
-                resting=resting,
-                magnet_on=magnet_on,
-            ),
-            w,
+        self._inputs = RewardInputs(
+            reach=reach,
+            tilt=tilt,
+            place=place,
+            place_initial=self._place_initial,
+            lift=lift,
+            carried=self._carried,
+            resting=resting,
+            magnet_on=magnet_on,
         )
+        terms = compute_reward(self._inputs, w)
         buf = self._obs_buffer
         buf[_S_QPOS] = d.qpos[ix.qpos_arm]
         buf[_S_QVEL] = d.qvel[ix.qvel_arm]
@@ -299,6 +309,18 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         info["carried"] = self._carried
         info["task"] = self.task.name
         return info
+
+
+def executed_action(action: np.ndarray) -> np.ndarray:
+    """The action as the arm executes it: clipped to [-1, 1], the magnet command as exactly
+    +1 (on) or -1 (off).
+
+    Every magnet command of one sign does the same thing, so this is the same transition as
+    ``action``; an agent that stores it learns Q only at the two commands the arm really has.
+    """
+    out = validate_action(action).copy()
+    out[MAGNET_ACTION] = 1.0 if out[MAGNET_ACTION] > 0.0 else -1.0
+    return out
 
 
 def validate_action(action: np.ndarray) -> np.ndarray:

@@ -30,7 +30,17 @@ with a discount of 0.95, |Q| < 74 stays inside the +-128 range of the FPGA's 8.2
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
+
+#: "Resting on the table": centre within this (m) of its settled height, ...
+REST_HEIGHT_TOL = 0.002
+#: ... its axis within 10 degrees of vertical (the cosine of the axis' inclination above this),
+COS_UPRIGHT = math.cos(math.radians(10.0))
+#: ... and its speed below this (m/s).
+REST_SPEED = 0.02
 
 
 @dataclass(frozen=True)
@@ -132,3 +142,26 @@ def compute_reward(inp: RewardInputs, w: RewardWeights) -> RewardTerms:
         reward=reward,
         is_success=success,
     )
+
+
+def staged_reward_batch(
+    reach: np.ndarray, tilt: np.ndarray, place: np.ndarray, place_initial: float,
+    lift: np.ndarray, carried: np.ndarray, resting: np.ndarray, magnet_on: np.ndarray,
+    w: RewardWeights,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`compute_reward`'s ``reward`` and ``is_success`` over arrays of inputs (the
+    booleans as bool arrays), element by element; the same arithmetic, vectorised."""
+    r3 = np.where(reach < w.close_distance, 0.0, 1.0)
+    lift_frac = np.clip(lift / w.carry_height, 0.0, 1.0)
+    desired = np.clip((place - w.lower_floor) / (w.lower_radius - w.lower_floor), 0.0, 1.0)
+    held = magnet_on & (reach < w.close_distance)
+    place_term = np.where(carried, w.place * place, w.place * place_initial)
+    height_cost = np.where(carried, w.height * np.abs(lift_frac - desired),
+                           w.height * (1.0 - np.where(held, lift_frac, 0.0)))
+    within = carried & resting & (place < w.success_radius)
+    release_cost = np.where(within & magnet_on, w.release, 0.0)
+    success = carried & resting & ~magnet_on & (place < w.success_radius)
+    time_cost = np.where(success, 0.0, w.time)
+    bonus = np.where(success, w.success_bonus, 0.0)
+    shaped = -(w.reach * reach + w.tilt * tilt + w.proximity * r3 + place_term)
+    return shaped - height_cost - release_cost - time_cost + bonus, success

@@ -35,7 +35,10 @@ import gymnasium as gym
 import numpy as np
 
 import arm
-from arm.env import ACTION_SIZE, MAGNET_ACTION
+from arm.curriculum import PREFIX_OPTION, PrefixCurriculum, ScriptedPrefix
+from arm.demonstrations import scripted_transitions
+from arm.env import ACTION_SIZE
+from arm.scripted import ScriptedController
 from arm.tasks import DEFAULT_DISTRIBUTION, DISTRIBUTION_NAMES, TASK_NAMES, get_task
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_path, atomic_write_text, exclusive_lock
@@ -115,6 +118,11 @@ class TrainConfig:
     critic_lr: float = AgentConfig.critic_lr
     max_grad_norm: float | None = AgentConfig.max_grad_norm
 
+    def curriculum(self) -> PrefixCurriculum:
+        """The scripted-prefix curriculum of the ``guide_*`` settings."""
+        return PrefixCurriculum(self.guide_start, self.guide_end, self.guide_decay_episodes,
+                                self.guide_max_steps)
+
     def agent_config(self) -> AgentConfig:
         names = {f.name for f in fields(AgentConfig)}
         return AgentConfig(**{k: v for k, v in asdict(self).items() if k in names})
@@ -192,7 +200,12 @@ class Trainer:
             self.spec = build_spec(raw, source=cfg.design)
         elaborate(self.spec)  # the hardware rules too, as for every config
         self.design_text = design_text
-        self.env = make_env(cfg.task, distribution=cfg.distribution)
+        self._scripted = ScriptedController()
+        # The plain env makes the demonstrations; the wrapped one runs the training episodes,
+        # each with the scripted prefix guide_steps() draws (both use the one controller).
+        self.base_env = make_env(cfg.task, distribution=cfg.distribution)
+        self.env = ScriptedPrefix(self.base_env, controller=self._scripted)
+        self.curriculum = cfg.curriculum()
         obs_size = self.env.observation_space.shape[0]
         if obs_size != self.spec.state_size:
             raise ConfigError(
@@ -214,7 +227,6 @@ class Trainer:
         self.steps = 0
         self.updates = 0
         self.elapsed = 0.0  # training wall time before this process
-        self._scripted = None
         self._meta_now: dict[str, Any] = {}  # train.json as prepare() wrote it
 
     # --- persistence ---------------------------------------------------------------------
@@ -373,24 +385,19 @@ class Trainer:
         frac = min(1.0, self.episode / max(1, c.noise_decay_episodes))
         return c.noise_start + frac * (c.noise_end - c.noise_start)
 
-    def executed(self, action: np.ndarray) -> np.ndarray:
-        """The action as the arm executes it, which is what the replay buffer stores.
+    def stored_action(self, action: np.ndarray, executed: np.ndarray) -> np.ndarray:
+        """What the replay buffer stores for a step: with ``binary_magnet`` the action as the
+        arm executed it (the env's ``info["executed_action"]``), else as commanded.
 
         The magnet is on/off (``action[MAGNET_ACTION] > 0``), so every magnet command of one
         sign has the same effect; with ``binary_magnet`` the buffer records it as exactly -1 or
         +1.  The critic then learns Q only at the two commands the arm really has and
         interpolates between them, which gives the actor a gradient towards the better magnet
         state from anywhere in (-1, 1) instead of only next to the threshold."""
-        if not self.cfg.binary_magnet:
-            return action
-        out = np.array(action, dtype=np.float64)
-        out[MAGNET_ACTION] = 1.0 if out[MAGNET_ACTION] > 0.0 else -1.0
-        return out
+        return executed if self.cfg.binary_magnet else action
 
     def guide_probability(self) -> float:
-        c = self.cfg
-        frac = min(1.0, self.episode / max(1, c.guide_decay_episodes))
-        return c.guide_start + frac * (c.guide_end - c.guide_start)
+        return self.curriculum.probability(self.episode)
 
     def guide_steps(self) -> int:
         """How many first steps of this episode the scripted controller drives (0: none).
@@ -399,27 +406,21 @@ class Trainer:
         scripted trajectory (holding the cylinder, above the target, ...) that exploration
         from the start would rarely reach.  Drawn from the episode's own seed, so resuming
         replays it exactly."""
-        c = self.cfg
-        rng = np.random.default_rng(np.random.SeedSequence([c.seed, 4, self.episode]))
-        if c.guide_max_steps < 1 or rng.random() >= self.guide_probability():
-            return 0
-        return int(rng.integers(1, c.guide_max_steps + 1))
+        return self.curriculum.prefix_steps(self.cfg.seed, self.episode)
 
     def run_episode(self) -> dict[str, Any]:
         c = self.cfg
-        obs, _ = self.env.reset(seed=episode_seed(c.seed, self.episode))
+        guided = self.guide_steps()
+        obs, _ = self.env.reset(seed=episode_seed(c.seed, self.episode),
+                                options={PREFIX_OPTION: guided})
         total, success, info = 0.0, False, {}
         sigma = self.noise_scale()
-        guided = self.guide_steps()
-        if guided:
-            controller = self.scripted()
-            controller.reset()
         t_updates = 0.0
         n_updates = 0
-        t_step = 0
         while True:
-            if t_step < guided:
-                action = np.clip(np.asarray(controller(obs), dtype=np.float64), -1.0, 1.0)
+            action: np.ndarray | None
+            if self.env.guiding:
+                action = None  # the wrapper executes the scripted controller's action
             elif self.steps < c.warmup_steps:
                 action = self.noise_rng.uniform(-1.0, 1.0, self.spec.action_size)
             else:
@@ -427,11 +428,13 @@ class Trainer:
                     size=self.spec.action_size)
                 action = np.clip(action, -1.0, 1.0)
             obs2, reward, terminated, truncated, info = self.env.step(action)
-            self.buffer.add(obs, self.executed(action), reward, obs2, terminated)
+            executed = info["executed_action"]
+            if action is None:  # scripted: its magnet command is +-1, as executed
+                action = executed
+            self.buffer.add(obs, self.stored_action(action, executed), reward, obs2, terminated)
             obs = obs2
             total += float(reward)
             self.steps += 1
-            t_step += 1
             if self.steps >= c.warmup_steps and self.buffer.size >= self.spec.batch:
                 t = time.perf_counter()
                 self.agent.update(self.buffer.sample(self.spec.batch, self.sample_rng))
@@ -450,28 +453,22 @@ class Trainer:
             "wall_s": round(self.elapsed + time.perf_counter() - self._t0, 3),
         }
 
-    def scripted(self):
-        """The scripted IK controller (demonstrations and guided prefixes), built once."""
-        if self._scripted is None:
-            from arm.scripted import ScriptedController
-
-            self._scripted = ScriptedController()
+    def scripted(self) -> ScriptedController:
+        """The scripted IK controller of the demonstrations and the guided prefixes."""
         return self._scripted
 
+    def demonstration_seeds(self) -> list[int]:
+        return [episode_seed(self.cfg.seed + 7_777_777, i)
+                for i in range(self.cfg.demo_episodes)]
+
     def add_demonstrations(self) -> None:
-        """Seed the replay buffer with the scripted controller's episodes (host-side only:
-        the kernel's gradients are unchanged, only what they are computed on)."""
-        controller = self.scripted()
-        for i in range(self.cfg.demo_episodes):
-            obs, _ = self.env.reset(seed=episode_seed(self.cfg.seed + 7_777_777, i))
-            controller.reset()
-            while True:
-                action = np.clip(np.asarray(controller(obs), dtype=np.float64), -1.0, 1.0)
-                obs2, reward, terminated, truncated, _ = self.env.step(action)
-                self.buffer.add(obs, self.executed(action), reward, obs2, terminated)
-                obs = obs2
-                if terminated or truncated:
-                    break
+        """Seed the replay buffer with the scripted controller's episodes
+        (:func:`arm.demonstrations.scripted_transitions`; host-side only: the kernel's
+        gradients are unchanged, only what they are computed on)."""
+        for t in scripted_transitions(self.base_env, self.demonstration_seeds(),
+                                      self._scripted):
+            self.buffer.add(t.obs, self.stored_action(t.action, t.executed), t.reward,
+                            t.next_obs, t.terminated)
 
     def train(self, progress: bool = True) -> None:
         """Train (or resume) to ``cfg.episodes`` in the run directory, which is locked for the
