@@ -8,7 +8,9 @@ it, above the target, ...) that exploration from the start rarely reaches.  Ever
 agent can store the transition it really made.
 
 ``k`` is chosen per episode: ``reset(options={"prefix_steps": k})``, or, without that option,
-drawn by a :class:`PrefixCurriculum` from the wrapper's seed and its episode counter.
+drawn by a :class:`PrefixCurriculum` from the wrapper's seed and its episode counter (not
+from the reset's seed: two resets with one seed may get different prefixes; pass the option
+for a prefix that is a function of the episode).
 """
 
 from __future__ import annotations
