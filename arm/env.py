@@ -44,11 +44,6 @@ ACTION_SIZE = MAGNET_ACTION + 1
 #: puts the magnet face 146 mm above the table at x = 120 mm.
 HOME_POSE = np.zeros(4)
 
-# "Resting on the table" (arm.reward): centre within 2 mm of its settled height, axis within 10
-# degrees of vertical, speed below 2 cm/s.
-_REST_HEIGHT_TOL = REST_HEIGHT_TOL
-_COS_UPRIGHT = COS_UPRIGHT
-_REST_SPEED = REST_SPEED
 # Physics steps run at reset (arm held by its servos) so the cylinder settles into the table.
 _SETTLE_STEPS = 48
 
@@ -207,7 +202,7 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         obs, terms = self._measure()
         truncated = self._steps >= self.episode_steps and not terms.is_success
         info = self._info(terms)
-        info["executed_action"] = executed_action(a)
+        info["executed_action"] = _with_binary_magnet(a)
         return obs, terms.reward, terms.is_success, truncated, info
 
     def render(self) -> np.ndarray | None:
@@ -268,15 +263,15 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         tilt = math.acos(min(1.0, max(-1.0, float(d.site_xmat[ix.site_magnet, 8]))))
         lift = float(cyl[2]) - self._rest_height
         v = d.qvel[ix.qvel_cylinder : ix.qvel_cylinder + 3]
-        upright = float(d.xmat[ix.body_cylinder, 8]) > _COS_UPRIGHT
-        resting = abs(lift) < _REST_HEIGHT_TOL and upright and float(v @ v) < _REST_SPEED**2
+        upright = float(d.xmat[ix.body_cylinder, 8]) > COS_UPRIGHT
+        resting = abs(lift) < REST_HEIGHT_TOL and upright and float(v @ v) < REST_SPEED**2
         magnet_on = bool(d.ctrl[ix.ctrl_magnet] > 0.5)
         place = self._place_distance()
         held = magnet_on and reach < w.close_distance
         if not self._carried and held:
             self._carried = lift >= w.carried_height
         elif self._carried and not held and place > w.carried_keep_radius and (
-            lift < w.carried_height and float(v @ v) < _REST_SPEED**2
+            lift < w.carried_height and float(v @ v) < REST_SPEED**2
         ):
             # Let go and lying still away from the target (upright or not): carrying must
             # start over, so lift-drop-push does not count as carrying it to the target.
@@ -318,7 +313,11 @@ def executed_action(action: np.ndarray) -> np.ndarray:
     Every magnet command of one sign does the same thing, so this is the same transition as
     ``action``; an agent that stores it learns Q only at the two commands the arm really has.
     """
-    out = validate_action(action).copy()
+    return _with_binary_magnet(validate_action(action))
+
+
+def _with_binary_magnet(a: np.ndarray) -> np.ndarray:
+    out = a.copy()
     out[MAGNET_ACTION] = 1.0 if out[MAGNET_ACTION] > 0.0 else -1.0
     return out
 
