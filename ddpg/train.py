@@ -13,7 +13,9 @@ A run directory holds everything about one run::
 
 The defaults are the tuned settings of docs/training.md: scripted demonstrations in the buffer,
 a curriculum of scripted prefixes (the policy takes over mid-task), the magnet command stored as
-executed (+-1), and discount 0.95.
+executed (+-1), and discount 0.95. The three aids are the arm's reusable parts
+(:mod:`arm.demonstrations`, the :class:`arm.curriculum.ScriptedPrefix` wrapper, the env's
+``info["executed_action"]``; docs/training.md, *Learning aids as reusable parts*).
 
 Resuming restores ``state.npz`` (written at every checkpoint) and drops the
 metrics of any episode after it, so a run killed mid-way and resumed replays the
