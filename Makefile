@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CONFIG ?= configs/paper.toml
 
-.PHONY: demo test lint train bench clean generate cosim tools synth timing timeline firmware baselines lock
+.PHONY: demo test lint train bench sb3 clean generate cosim tools synth timing timeline firmware baselines lock
 
 # Every package at the exact version of requirements.lock: training numbers depend on the
 # versions (docs/training.md, Reproducibility).
@@ -39,9 +39,18 @@ demo: $(STAMP)
 # Everything but the long hardware runs (marker "extended": the paper-sized whole-kernel
 # cosimulations, about 18 min of Verilator builds on 2 cores, and a traced Verilator build),
 # which make cosim runs with the rest of the hardware regression.
+# (and the Stable-Baselines3 checks, marker "sb3": make sb3).
 test: $(STAMP) tools
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -m "not extended"
+	$(BIN)/python -m pytest -q -m "not extended and not sb3"
+
+# Stable-Baselines3's check_env on the flat and the goal-conditioned env: the pinned SB3 and
+# the CPU build of torch, within the lock's versions of everything else.
+SB3 := stable-baselines3==2.9.2
+sb3: $(STAMP)
+	$(BIN)/pip install --quiet 'torch==2.13.0'
+	$(BIN)/pip install --quiet -c $(LOCK) '$(SB3)'
+	$(BIN)/python -m pytest -q -m sb3
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -32,11 +32,15 @@ def test_check_env_passes_on_the_flat_variant() -> None:
     env.close()
 
 
+# make sb3 installs the pinned Stable-Baselines3 (and CPU torch) and runs these; make test
+# leaves them out (marker sb3), so they fail rather than skip where SB3 is missing.
+@pytest.mark.sb3
 @pytest.mark.parametrize("goal_conditioned", [False, True])
 def test_stable_baselines3_check_env(goal_conditioned: bool) -> None:
-    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
     env = arm.make_env("A", goal_conditioned=goal_conditioned)
-    sb3.check_env(env, skip_render_check=True)
+    sb3_check_env(env, skip_render_check=True)
     env.close()
 
 
