@@ -235,3 +235,23 @@ def test_timing_one_fx_mul_end_to_end(tmp_path):
 def test_makefile_has_a_timing_target():
     text = (ROOT / "Makefile").read_text()
     assert "\ntiming: generate" in text and "-m generator timing $(DESIGN)" in text
+
+
+@pytest.mark.yosys
+def test_estimate_counts_a_ram_store_s_registers_not_its_write_temporaries(tmp_path):
+    """The flip-flops the fit estimate counts for a RAM-form gradient store are its
+    registers (the update's terms, the two row reads, a few counters), not the memory-write
+    temporaries Yosys's proc leaves dangling (four rows' worth more before opt_clean)."""
+    spec = make_spec(numeric_int_bits=4, numeric_frac_bits=12)
+    generate(spec, tmp_path / "d", "verilog")
+    flow = timing._Flow(tmp_path / "d", timing.check_target("ecp5"), 300, "heap", print, None)
+    rows, cols, k, acc, term = 8, 3, 2, 30, 24
+    params = {"ROWS": rows, "COLS": cols, "K": k, "ACC_WIDTH": acc, "TERM_WIDTH": term,
+              "WIDTH": 16, "GROUP_WIDTH": 2, "BEAT_WIDTH": 6}
+    mods = flow.elaborate(["fx_sat.sv", "grad_store.sv"], "grad_store",
+                          {n: str(v) for n, v in params.items()}, tag="store")
+    (store,) = [m for m in mods.values() if m.hdlname == "grad_store"]
+    lanes = k * cols
+    row = lanes * (acc + 1)  # a memory row: each lane's word and its in-range flag
+    registers = lanes * term + 2 * row  # the update's terms, the two rows read
+    assert registers <= store.ff <= registers + 200

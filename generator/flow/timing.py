@@ -108,6 +108,7 @@ LANE_PARAMS: dict[str, dict[str, int]] = {
     "pe_outer": {"R": 1},  # R x C independent products: one row of them
 }
 MAX_DEPTH = 3  # how far below the top's modules lanes are looked for
+ELABORATION = 2  # the elaboration script's version (a cached hierarchy of another is redone)
 UNITS = "units"
 
 
@@ -542,9 +543,12 @@ class _Flow:
         if chparams:
             ch = "chparam " + " ".join(f"-set {k} {v}" for k, v in chparams.items()) + \
                  f" {top}; "
-        proc = "proc"
+        # opt_clean: proc leaves flip-flops of memory-write temporaries that drive nothing
+        # (a RAM-form gradient store of the paper design counted 72k flip-flops, not 18k)
+        proc = "proc; opt_clean"
         if shallow_top:
-            proc = (f"proc * {top} %d; delete {top}/t:$* {top}/t:$paramod* %d {top}/p:*")
+            proc = (f"proc * {top} %d; opt_clean * {top} %d; "
+                    f"delete {top}/t:$* {top}/t:$paramod* %d {top}/p:*")
         name = f"{tag}.json"
         cells = f"read_verilog -lib {self.target.cells}; " if self.target.cells else ""
         self.yosys_run(f"{cells}{self.target.read} {' '.join(files)}; {ch}hierarchy -top {top}; "
@@ -851,7 +855,8 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         if (doc.get("config_hash") == flow.man["config_hash"]
-                and doc.get("rtl_hash") == synth.rtl_hash(flow.design)):
+                and doc.get("rtl_hash") == synth.rtl_hash(flow.design)
+                and doc.get("elaboration") == ELABORATION):
             mods = {}
             for name, m in doc["modules"].items():
                 m = dict(m)
@@ -867,6 +872,7 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
     progress(f"  {len(mods)} modules in {time.monotonic() - start:.0f} s")
     path.write_text(json.dumps({"config_hash": flow.man["config_hash"],
                                 "rtl_hash": synth.rtl_hash(flow.design),
+                                "elaboration": ELABORATION,
                                 "modules": {n: asdict(m) for n, m in mods.items()}},
                                indent=1) + "\n", encoding="utf-8")
     return mods
