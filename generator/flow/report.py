@@ -342,8 +342,9 @@ def _sections(design: Design, man: dict[str, Any], tl: dict[str, Any] | None
                   f"{r['yosys']}: {r['flow']}"] for t, r in sorted(ys.items())]
         blocks += ["Measured by Yosys (python -m generator synth; counts from stat -json, "
                    "stored in synth/TARGET/stat.json). The weight matrices read by rows and the "
-                   "row-grouped gradient accumulators are memories of 16 to 32 rows "
-                   "(LUT RAM: counted in LUT and LUTRAM, not BRAM); the buffers a later pass "
+                   "row-grouped gradient accumulators are memories with one row per group of K "
+                   "rows, as deep as the pass has groups (LUT RAM: counted in LUT and LUTRAM, "
+                   "not BRAM); the buffers a later pass "
                    "reads a group at a time are block RAM; biases, matrices read by columns, "
                    "the minibatch and the small buffers are registers "
                    "(docs/architecture.md, Storage). A per-module flow "
