@@ -20,7 +20,6 @@ import gymnasium as gym
 import numpy as np
 
 from arm.curriculum import scripted_action
-from arm.env import executed_action
 from arm.scripted import ScriptedController
 
 
@@ -31,7 +30,8 @@ class Transition:
     Attributes:
         obs: the observation the action was chosen in.
         action: the action as commanded (float64, clipped to [-1, 1]).
-        executed: the action as executed (:func:`arm.env.executed_action`: magnet +-1).
+        executed: the action as executed (the env's ``info["executed_action"]``,
+            :func:`arm.env.executed_action`: magnet +-1).
         reward, next_obs, terminated, truncated, info: what ``env.step`` returned.
     """
 
@@ -62,11 +62,8 @@ def scripted_transitions(env: gym.Env, seeds: Iterable[int],
         while True:
             action = scripted_action(controller, obs)
             obs2, reward, terminated, truncated, info = env.step(action)
-            executed = info.get("executed_action")
-            if executed is None:
-                executed = executed_action(action)
-            yield Transition(obs, action, executed, float(reward), obs2, bool(terminated),
-                             bool(truncated), info)
+            yield Transition(obs, action, info["executed_action"], float(reward), obs2,
+                             bool(terminated), bool(truncated), info)
             obs = obs2
             if terminated or truncated:
                 break

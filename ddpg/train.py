@@ -398,9 +398,6 @@ class Trainer:
         state from anywhere in (-1, 1) instead of only next to the threshold."""
         return executed if self.cfg.binary_magnet else action
 
-    def guide_probability(self) -> float:
-        return self.curriculum.probability(self.episode)
-
     def guide_steps(self) -> int:
         """How many first steps of this episode the scripted controller drives (0: none).
 
@@ -454,10 +451,6 @@ class Trainer:
             "updates_per_s": round(n_updates / t_updates, 1) if t_updates > 0 else None,
             "wall_s": round(self.elapsed + time.perf_counter() - self._t0, 3),
         }
-
-    def scripted(self) -> ScriptedController:
-        """The scripted IK controller of the demonstrations and the guided prefixes."""
-        return self._scripted
 
     def demonstration_seeds(self) -> list[int]:
         return [episode_seed(self.cfg.seed + 7_777_777, i)
