@@ -230,6 +230,31 @@ def test_timing_one_fx_mul_end_to_end(tmp_path):
     report = (design / "report.md").read_text()
     assert "## Timing" in report and "MHz" in report.split("## Timing")[1]
     assert not (design / "timing/ecp5/work").exists()
+    timed = {k: u["fmax_mhz"] for k, u in doc["units"].items() if u["status"] == "timed"}
+    assert all(len(u["sources_sha"]) == 16 for u in units)
+
+    # RTL that no fx_mul reads changes: its results stay (the run times only fx_sat), and
+    # the document is for the RTL as it is now
+    def rerun_fx_sat() -> dict:
+        proc = run_python("-m", "generator", "timing", str(design), "--module", "fx_sat",
+                          "--timeout", "120", timeout=600)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        return json.loads((design / "timing/ecp5/timing.json").read_text())
+
+    with (design / "rtl/grad_store.sv").open("a") as f:
+        f.write("// changed\n")
+    after = rerun_fx_sat()
+    assert after["rtl_hash"] != doc["rtl_hash"]
+    assert {k: after["units"][k]["fmax_mhz"] for k in timed} == timed
+    assert any(u["module"] == "fx_sat" and u["status"] == "timed"
+               for u in after["units"].values())
+    assert json.loads((design / "manifest.json").read_text())["timing"]["ecp5"]["units"]
+    # fx_mul's own RTL changes: its results were made from other RTL and are dropped
+    with (design / "rtl/fx_mul.sv").open("a") as f:
+        f.write("// changed\n")
+    again = rerun_fx_sat()
+    assert not set(timed) & set(again["units"])
+    assert any(u["module"] == "fx_sat" for u in again["units"].values())
 
 
 def test_makefile_has_a_timing_target():

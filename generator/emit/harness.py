@@ -43,6 +43,12 @@ def xor_levels(bits: int) -> list[dict[str, object]]:
         source, width = f"harness_x{len(levels)}", n
 
 
+def harness_template_text() -> str:
+    """The harness template's source (a timing result made with another is out of date)."""
+    env = template_environment(TEMPLATES)
+    return env.loader.get_source(env, "harness.sv.j2")[0]
+
+
 def render_harness(module: str, ports: list[Port], params: list[tuple[str, str]],
                    what: str, config_name: str, config_hash: str) -> str:
     """The harness's SystemVerilog around ``module`` with ``ports`` (in declaration order)

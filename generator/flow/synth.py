@@ -29,8 +29,7 @@ from typing import Any
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_write_text
 from generator.contract.progress import tool_failure
-from generator.hw.design import TOP
-from generator.hw.manifest import read_manifest
+from generator.hw.manifest import manifest_top, read_manifest
 
 from .resources import fits, needs
 
@@ -245,7 +244,7 @@ def run_yosys(design: Path, target: str, timeout: float | None = None,
     if missing:
         raise ConfigError(f"{design}: RTL file rtl/{missing[0]} is missing; regenerate the design")
     exe = resolve_yosys(yosys)
-    top = man.get("top", TOP)
+    top = manifest_top(man)
     command = TARGETS[target][0].format(top=top)
     out = design / "synth" / target
     out.mkdir(parents=True, exist_ok=True)

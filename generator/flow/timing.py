@@ -46,10 +46,10 @@ from pathlib import Path
 from typing import Any
 
 from generator.contract.errors import ConfigError
-from generator.emit.harness import CLOCK, HARNESS, Port, render_harness
-from generator.hw.design import TOP
+from generator.contract.files import atomic_write_text
+from generator.emit.harness import CLOCK, HARNESS, Port, harness_template_text, render_harness
 from generator.hw.devices import DEVICES
-from generator.hw.manifest import read_manifest
+from generator.hw.manifest import manifest_prefix, manifest_top, read_manifest
 
 from . import synth
 
@@ -456,9 +456,10 @@ class Unit:
 
 
 def _below(mods: dict[str, Module], name: str, wanted: list[str]) -> bool:
-    """Whether ``name`` or a module below it is one of ``wanted`` (RTL names)."""
-    return mods[name].hdlname in wanted or any(_below(mods, c, wanted)
-                                               for c in mods[name].children)
+    """Whether ``name`` or a module below it is one of ``wanted`` (RTL names or unit keys)."""
+    m = mods[name]
+    return (m.hdlname in wanted or _unit_key(m.hdlname, m.params) in wanted
+            or any(_below(mods, c, wanted) for c in m.children))
 
 
 def _unit_key(hdlname: str, params: dict[str, str]) -> str:
@@ -496,8 +497,7 @@ class _Flow:
         self.router = router
         self.progress, self.only = progress, only
         self.man = read_manifest(design)
-        hw = self.man["spec"].get("hardware")
-        self.prefix = str(hw.get("module_prefix", "")) if isinstance(hw, dict) else ""
+        self.prefix = manifest_prefix(self.man)
         self.out = design / "timing" / target.name
         self.work = self.out / "work"
         self.yosys, self.pnr = resolve_tools(target.name)
@@ -507,7 +507,7 @@ class _Flow:
         if missing:
             raise ConfigError(f"{design}: RTL file rtl/{missing[0]} is missing; "
                               "regenerate the design")
-        sdc = design / "constraints" / f"{self.man.get('top', TOP)}.sdc"
+        sdc = design / "constraints" / f"{manifest_top(self.man)}.sdc"
         if not sdc.is_file():
             raise ConfigError(f"{design}: {sdc.relative_to(design)} is missing; regenerate "
                               "the design (python -m generator generate)")
@@ -519,6 +519,7 @@ class _Flow:
         self.done: dict[str, dict[str, Any]] = {}
         self.earlier: dict[str, dict[str, Any]] = {}  # timed units to keep (same tools)
         self.counts: dict[str, int] = {}
+        self.mods: dict[str, Module] = {}  # the design's hierarchy (run_timing sets it)
         self.work.mkdir(parents=True, exist_ok=True)
         for n in self.names:
             shutil.copyfile(rtl / n, self.work / n)
@@ -658,7 +659,41 @@ class _Flow:
 
     def base(self, unit: Unit) -> dict[str, Any]:
         return {"kind": unit.kind, "module": unit.hdlname, "params": unit.params,
-                "instances": unit.instances, "where": unit.where, "how": unit.how}
+                "instances": unit.instances, "where": unit.where, "how": unit.how,
+                "sources_sha": self.sources_sha(unit.kind, unit.hdlname)}
+
+    def sources_sha(self, kind: str, hdlname: str) -> str | None:
+        """A hash of what a unit's result depends on besides its parameters and the tools:
+        the RTL files of the module and everything below it (as the design's hierarchy has
+        them now), the clock constraint and, out of context, the harness template. A stored
+        result whose hash is another was made from other RTL. None: no such module now."""
+        if kind == "whole":
+            files = list(self.names)
+        else:
+            found = [n for n, m in self.mods.items() if m.hdlname == hdlname]
+            if not found:
+                return None
+            files = sources(self.mods, found[0])
+        h = hashlib.sha256()
+        for name in files:
+            h.update(name.encode() + b"\0" + (self.work / name).read_bytes() + b"\0")
+        h.update((self.work / "clock.sdc").read_bytes())
+        if kind != "whole":
+            h.update(harness_template_text().encode())
+        return h.hexdigest()[:16]
+
+    def still_valid(self, old: dict[str, Any]) -> dict[str, dict[str, Any]]:
+        """The units of an earlier run's document ``old`` that hold for the RTL as it is
+        now: all of them when the whole design's RTL is unchanged (with their sources' hash
+        added), otherwise those whose sources' hash is the one their module has now."""
+        units = old.get("units", {})
+        if old.get("rtl_hash") == synth.rtl_hash(self.design):
+            return {k: {**u, "sources_sha": self.sources_sha(u.get("kind", ""),
+                                                             u.get("module", ""))}
+                    for k, u in units.items()}
+        return {k: u for k, u in units.items() if u.get("sources_sha") is not None
+                and u.get("sources_sha") == self.sources_sha(u.get("kind", ""),
+                                                              u.get("module", ""))}
 
     def expand(self, unit: Unit, depth: int, over: list[str]) -> None:
         """``unit`` is too big for the part: queue one lane of it (:data:`LANE_PARAMS`) or,
@@ -730,8 +765,8 @@ class _Flow:
 
     def save(self, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
         doc = self.document(units)
-        (self.out / "timing.json").write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n",
-                                              encoding="utf-8")
+        atomic_write_text(self.out / "timing.json",
+                          json.dumps(doc, indent=2, sort_keys=True) + "\n")
         return doc
 
     def document(self, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -808,19 +843,19 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
         raise ConfigError(f"unknown router {router!r}; allowed: router1, router2")
     flow = _Flow(Path(design), tgt, timeout, placer, progress, modules, router)
     flow.tools = tool_versions(flow.yosys, flow.pnr, flow.work)
-    top = flow.man.get("top", TOP)
-    mods = _cached_hierarchy(flow, top, progress)
+    top = manifest_top(flow.man)
+    mods = flow.mods = _cached_hierarchy(flow, top, progress)
     names = sorted({m.hdlname for m in mods.values()})
     for name in modules or []:
         if name != "whole" and name not in names and "-" not in name:
             raise ConfigError(f"--module {name!r}: no such module in {design}; allowed: "
                               f"whole, {', '.join(names)} (or a unit key of timing.json)")
     flow.counts = instance_counts(mods, top)
-    old = {} if fresh else load_results(Path(design), flow.man["config_hash"]).get(target, {})
-    keep = dict(old.get("units", {})) if modules else {}
+    old = {} if fresh else _earlier_document(flow)
+    valid = flow.still_valid(old) if old else {}
+    keep = valid if modules else {}
     if not modules and old.get("tools") == flow.tools:
-        flow.earlier = {k: u for k, u in old.get("units", {}).items()
-                        if u.get("status") == "timed"}
+        flow.earlier = {k: u for k, u in valid.items() if u.get("status") == "timed"}
     whole = Unit("whole", "whole", top, top, {}, 1, top, "the whole design, as generated",
                  mods)
     if modules is None or "whole" in modules:
@@ -846,6 +881,18 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
                        f"{'s' if n > 1 else ''} of this parametrisation)", mods), 1)
     flow.drain()
     return _finish(flow, {**keep, **flow.done})
+
+
+def _earlier_document(flow: _Flow) -> dict[str, Any]:
+    """The timing.json an earlier run left for this config on this target, whatever RTL it
+    was made from (:meth:`_Flow.still_valid` keeps what holds), or {}."""
+    try:
+        doc = json.loads((flow.out / "timing.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    ok = (isinstance(doc, dict) and doc.get("config_hash") == flow.man["config_hash"]
+          and isinstance(doc.get("units"), dict))
+    return doc if ok else {}
 
 
 def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Module]:

@@ -127,9 +127,20 @@ def read_manifest(design_dir: str | Path) -> dict[str, Any]:
     return doc
 
 
+def manifest_top(man: dict[str, Any]) -> str:
+    """The top module a manifest (:func:`read_manifest`) names: ``top``, or for a design
+    generated before module prefixes, the unprefixed top."""
+    return man.get("top", TOP)
+
+
+def manifest_prefix(man: dict[str, Any]) -> str:
+    """The module prefix of a manifest's design (``hardware.module_prefix``, validated)."""
+    return spec_from_dict(man["spec"], source=MANIFEST).hardware.module_prefix
+
+
 def design_top(design_dir: str | Path) -> str:
     """The top module of a generated design folder (its manifest's ``top``)."""
-    return read_manifest(design_dir).get("top", TOP)
+    return manifest_top(read_manifest(design_dir))
 
 
 def load_design(design_dir: str | Path) -> Design:
