@@ -264,7 +264,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     reset), the second is read in full, each beat held for a random number of cycles
     before rd_next. Groups arrive in order with random gaps; the read-out starts on the
     third cycle after the last update (as the top's status beat guarantees), with
-    rd_rewind high until then. Row groups of more than one group and a beat at most half
+    rd_rewind high until then; rd_out holds the store's words and zeros elsewhere. Row groups of more than one group and a beat at most half
     a group use the RAM form, the others the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
@@ -276,7 +276,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
     beats = math.ceil((offset + rows * cols) / words) + 1
     idle = {"rst": 0, "upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0,
-            "rd_next": 0, "rd_rewind": 1, "rd_in": 0}
+            "rd_next": 0, "rd_rewind": 1}
     cycles: list[dict[str, int]] = [idle | {"rst": 1}] * 2   # the reset after power-up
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
 
@@ -299,15 +299,14 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
                                       "upd_group": g, "upd_terms": _pack(terms, tw)})
                 cycles.extend([idle] * int(rng.integers(0, 2)))
         # Read the beats in order from 0, the store's elements being result words
-        # offset.., the other lanes coming from rd_in.
+        # offset.., the other words zero.
         results = list(nx.sat(acc, n).reshape(-1))
         cycles.extend([idle] * 2)
         for b in range(read_beats):
-            incoming = [int(v) for v in _raw(n, rng, words)]
             want = [results[b * words + j - offset]
-                    if 0 <= b * words + j - offset < rows * cols else incoming[j]
+                    if 0 <= b * words + j - offset < rows * cols else 0
                     for j in range(words)]
-            beat = idle | {"rd_rewind": 0, "rd_in": _pack(incoming, w_)}
+            beat = idle | {"rd_rewind": 0}
             for _ in range(int(rng.integers(1, 3))):
                 checks.append((len(cycles), want))
                 cycles.append(beat)
