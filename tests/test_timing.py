@@ -280,3 +280,21 @@ def test_estimate_counts_a_ram_store_s_registers_not_its_write_temporaries(tmp_p
     row = lanes * (acc + 1)  # a memory row: each lane's word and its in-range flag
     registers = lanes * term + 2 * row  # the update's terms, the two rows read
     assert registers <= store.ff <= registers + 200
+
+
+def test_a_run_stopped_part_way_keeps_the_earlier_results(tmp_path):
+    """timing.json is rewritten after every unit: each write holds the results a --module
+    run keeps and the earlier timed units a resumed run has not come to yet, so stopping
+    the run loses none of them; the last write leaves out earlier units the run did not
+    meet again."""
+    spec = make_spec(numeric_int_bits=4, numeric_frac_bits=12)
+    generate(spec, tmp_path / "d", "verilog")
+    flow = timing._Flow(tmp_path / "d", timing.check_target("ecp5"), 60, "heap", print, None)
+    flow.keep = {"kept": {"status": "timeout", "module": "fx_mul"}}
+    flow.earlier = {"earlier": {"status": "timeout", "module": "fx_sat"}}
+    flow.save({"new": {"status": "timeout", "module": "grad_store"}})
+    doc = json.loads((flow.out / "timing.json").read_text())
+    assert set(doc["units"]) == {"kept", "earlier", "new"}
+    flow.save({"new": {"status": "timeout", "module": "grad_store"}}, final=True)
+    doc = json.loads((flow.out / "timing.json").read_text())
+    assert set(doc["units"]) == {"kept", "new"}

@@ -518,6 +518,9 @@ class _Flow:
         self.serial = 0
         self.done: dict[str, dict[str, Any]] = {}
         self.earlier: dict[str, dict[str, Any]] = {}  # timed units to keep (same tools)
+        # results of an earlier run that a --module run leaves as they are: in every save,
+        # so a run stopped part way loses none of them
+        self.keep: dict[str, dict[str, Any]] = {}
         self.counts: dict[str, int] = {}
         self.mods: dict[str, Module] = {}  # the design's hierarchy (run_timing sets it)
         self.work.mkdir(parents=True, exist_ok=True)
@@ -763,8 +766,12 @@ class _Flow:
         self.progress(f"  {unit.key}: {_result_line(res)}")
         self.save(done)
 
-    def save(self, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
-        doc = self.document(units)
+    def save(self, units: dict[str, dict[str, Any]], final: bool = False) -> dict[str, Any]:
+        """Write timing.json: ``units`` with the results kept from the earlier run (and,
+        until the run's end, the earlier timed units it has not come to yet, so that a run
+        stopped part way loses nothing)."""
+        pending = {} if final else {k: u for k, u in self.earlier.items() if k not in units}
+        doc = self.document({**pending, **self.keep, **units})
         atomic_write_text(self.out / "timing.json",
                           json.dumps(doc, indent=2, sort_keys=True) + "\n")
         return doc
@@ -853,7 +860,7 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
     flow.counts = instance_counts(mods, top)
     old = {} if fresh else _earlier_document(flow)
     valid = flow.still_valid(old) if old else {}
-    keep = valid if modules else {}
+    flow.keep = valid if modules else {}
     if not modules and old.get("tools") == flow.tools:
         flow.earlier = {k: u for k, u in valid.items() if u.get("status") == "timed"}
     whole = Unit("whole", "whole", top, top, {}, 1, top, "the whole design, as generated",
@@ -870,7 +877,7 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
                                   "timed_instead": ["each module the top instantiates"]}
             progress(f"  whole design: too big for the part ({'; '.join(over)})")
         if flow.done["whole"]["status"] != "too big":
-            return _finish(flow, {**keep, **flow.done})
+            return _finish(flow, flow.done)
     flow.only = None if modules is None or "whole" in modules else modules
     m = mods[top]
     for c in sorted(m.children):
@@ -880,7 +887,7 @@ def run_timing(design: Path, target: str = "ecp5", modules: list[str] | None = N
                        f"{mods[c].hdlname} as the top instantiates it ({n} instance"
                        f"{'s' if n > 1 else ''} of this parametrisation)", mods), 1)
     flow.drain()
-    return _finish(flow, {**keep, **flow.done})
+    return _finish(flow, flow.done)
 
 
 def _earlier_document(flow: _Flow) -> dict[str, Any]:
@@ -927,7 +934,7 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
 
 def _finish(flow: _Flow, units: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """Save the results and remove the working copy of the RTL."""
-    doc = flow.save(units)
+    doc = flow.save(units, final=True)
     shutil.rmtree(flow.work, ignore_errors=True)
     return doc
 
