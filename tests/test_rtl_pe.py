@@ -40,6 +40,10 @@ FORMATS = {
     "q8_24": NumericSpec(8, 24, "floor", 4.0, 256),
     "q8_24n": NumericSpec(8, 24, "nearest", 4.0, 256),
     "q6_10": NumericSpec(6, 10, "floor", 4.0, 64),
+    # tanh tables at the edges: R as large as the format holds (every z in the table's
+    # range), and two segments (a one-bit index)
+    "q3_13": NumericSpec(3, 13, "floor", 4.0, 64),
+    "q4_12s2": NumericSpec(4, 12, "floor", 1.0, 2),
 }
 
 
@@ -413,7 +417,7 @@ def test_sample_buffer(batch, groups, lanes):
         np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
 
 
-@pytest.mark.parametrize("fmt", ["q4_12", "q4_12n", "q8_24", "q6_10"])
+@pytest.mark.parametrize("fmt", ["q4_12", "q4_12n", "q8_24", "q6_10", "q3_13", "q4_12s2"])
 def test_tanh_pwl(fmt):
     n = FORMATS[fmt]
     r = int(n.tanh_range * n.one)
