@@ -524,6 +524,8 @@ class _Flow:
         self.counts: dict[str, int] = {}
         self.mods: dict[str, Module] = {}  # the design's hierarchy (run_timing sets it)
         self.work.mkdir(parents=True, exist_ok=True)
+        # the RTL this run times (the folder may be regenerated while it runs)
+        self.rtl_hash = synth.rtl_hash(design)
         for n in self.names:
             shutil.copyfile(rtl / n, self.work / n)
         shutil.copyfile(sdc, self.work / "clock.sdc")
@@ -687,16 +689,17 @@ class _Flow:
 
     def still_valid(self, old: dict[str, Any]) -> dict[str, dict[str, Any]]:
         """The units of an earlier run's document ``old`` that hold for the RTL as it is
-        now: all of them when the whole design's RTL is unchanged (with their sources' hash
-        added), otherwise those whose sources' hash is the one their module has now."""
-        units = old.get("units", {})
-        if old.get("rtl_hash") == synth.rtl_hash(self.design):
-            return {k: {**u, "sources_sha": self.sources_sha(u.get("kind", ""),
-                                                             u.get("module", ""))}
-                    for k, u in units.items()}
-        return {k: u for k, u in units.items() if u.get("sources_sha") is not None
-                and u.get("sources_sha") == self.sources_sha(u.get("kind", ""),
-                                                              u.get("module", ""))}
+        now: those whose sources' hash is the one their module has now, and those from
+        before the hash (without one) when the whole design's RTL is the one they were
+        made from; each with its sources' hash as now."""
+        same_rtl = old.get("rtl_hash") == self.rtl_hash
+        out = {}
+        for k, u in old.get("units", {}).items():
+            now = self.sources_sha(u.get("kind", ""), u.get("module", ""))
+            if now is not None and (u.get("sources_sha") == now
+                                    or ("sources_sha" not in u and same_rtl)):
+                out[k] = {**u, "sources_sha": now}
+        return out
 
     def expand(self, unit: Unit, depth: int, over: list[str]) -> None:
         """``unit`` is too big for the part: queue one lane of it (:data:`LANE_PARAMS`) or,
@@ -784,7 +787,7 @@ class _Flow:
                 u["below_clock"] = u["fmax_mhz"] < clock
                 u["meaning"] = meaning(u, clock, self.target, named_device(spec))
         return {"target": self.target.name, "part": self.target.part,
-                "config_hash": self.man["config_hash"], "rtl_hash": synth.rtl_hash(self.design),
+                "config_hash": self.man["config_hash"], "rtl_hash": self.rtl_hash,
                 "clock_mhz": clock,
                 "constraints": str(self.sdc.relative_to(self.design)),
                 "tools": self.tools, "flow": flow_text(self.target),
@@ -909,7 +912,7 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         if (doc.get("config_hash") == flow.man["config_hash"]
-                and doc.get("rtl_hash") == synth.rtl_hash(flow.design)
+                and doc.get("rtl_hash") == flow.rtl_hash
                 and doc.get("elaboration") == ELABORATION):
             mods = {}
             for name, m in doc["modules"].items():
@@ -925,7 +928,7 @@ def _cached_hierarchy(flow: _Flow, top: str, progress: Progress) -> dict[str, Mo
     mods = flow.elaborate(flow.names, top, shallow_top=True)
     progress(f"  {len(mods)} modules in {time.monotonic() - start:.0f} s")
     path.write_text(json.dumps({"config_hash": flow.man["config_hash"],
-                                "rtl_hash": synth.rtl_hash(flow.design),
+                                "rtl_hash": flow.rtl_hash,
                                 "elaboration": ELABORATION,
                                 "modules": {n: asdict(m) for n, m in mods.items()}},
                                indent=1) + "\n", encoding="utf-8")
