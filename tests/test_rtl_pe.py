@@ -268,8 +268,9 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     reset), the second is read in full, each beat held for a random number of cycles
     before rd_next. Groups arrive in order with random gaps; the read-out starts on the
     third cycle after the last update (as the top's status beat guarantees), with
-    rd_rewind high until then; rd_out holds the store's words and zeros elsewhere. Row groups of more than one group and a beat at most half
-    a group use the RAM form, the others the FIFO form."""
+    rd_rewind high until then; rd_out holds the store's words and zeros elsewhere. Row
+    groups of more than one group and a beat at most half a group use the RAM form, the
+    others the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
     batch = 3
