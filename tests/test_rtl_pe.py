@@ -385,12 +385,13 @@ def test_weight_bank(rows, cols, k, col0, ncols, words, offset):
         np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
 
 
-@pytest.mark.parametrize(("batch", "groups", "lanes"),
-                         [(8, 18, 6), (3, 5, 2), (1, 4, 3), (5, 1, 1)])
-def test_sample_buffer(batch, groups, lanes):
+@pytest.mark.parametrize(("batch", "groups", "lanes", "flags"),
+                         [(8, 18, 6, 1), (3, 5, 2, 0), (3, 5, 2, 1), (1, 4, 3, 1), (5, 1, 1, 0)])
+def test_sample_buffer(batch, groups, lanes, flags):
     """A producer writes every (sample, group) of a job in order, a consumer then reads them
     back in a random order, each two cycles after naming it, and a second job overwrites
-    the first."""
+    the first. With FLAGS each word's z > 0 flag comes with it (zero, negative, positive
+    and extreme words are all written); without, the flags read 0."""
     n = FORMATS["q4_12"]
     w_ = n.width
     sw = max(1, math.ceil(math.log2(batch + 1)))
@@ -402,6 +403,7 @@ def test_sample_buffer(batch, groups, lanes):
     checks: list[tuple[int, np.ndarray]] = []
     for _job in range(2):
         data = _raw(n, rng, (batch, groups, lanes))
+        data.flat[rng.choice(data.size, max(1, data.size // 8), replace=False)] = 0
         order = [(b, g) for b in range(batch) for g in range(groups)]
         for b, g in order:
             cycles.append(idle | {"wr_en": 1, "wr_sample": b, "wr_group": g,
@@ -411,11 +413,17 @@ def test_sample_buffer(batch, groups, lanes):
             checks.append((len(cycles), data[b, g]))
             cycles.append(idle | {"rd_sample": b, "rd_group": g})
     params = {"BATCH": batch, "GROUPS": groups, "LANES": lanes, "WIDTH": w_,
-              "SAMPLE_WIDTH": sw, "GROUP_WIDTH": gw}
-    samples = _run("q4_12", "sample_buffer", params, {"cycles": cycles, "outputs": ["rd_data"]})
+              "SAMPLE_WIDTH": sw, "GROUP_WIDTH": gw, "FLAGS": flags}
+    samples = _run("q4_12", "sample_buffer", params,
+                   {"cycles": cycles, "outputs": ["rd_data", "rd_pos"]})
+    seen = set()
     for i, want in checks:   # two registers: the read's and the output register
         got = _unpack(samples[i + 2]["rd_data"], lanes, w_)
         np.testing.assert_array_equal(got, want, err_msg=f"cycle {i}")
+        pos = [(samples[i + 2]["rd_pos"] >> j) & 1 for j in range(lanes)]
+        assert pos == [int(flags and v > 0) for v in want], f"cycle {i}"
+        seen.update(np.sign(want).tolist())
+    assert seen == {-1, 0, 1}   # the flags were checked on words of each sign
 
 
 @pytest.mark.parametrize("fmt", ["q4_12", "q4_12n", "q8_24", "q6_10", "q3_13", "q4_12s2"])

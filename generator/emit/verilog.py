@@ -162,14 +162,16 @@ class _PassView:
                               "segments": segs, "what": what, "comment": f"{tag}: {what}"})
         return wire
 
-    def _ram_read(self, name: str, stage: int) -> str:
+    def _ram_read(self, name: str, stage: int, flags: bool = False) -> str:
         """The K words of (sample, group) at ``stage`` of a block-RAM buffer, named
-        RAM_AHEAD cycles ahead: the wire holding them."""
+        RAM_AHEAD cycles ahead: the wire holding them, or with ``flags`` the wire holding
+        their K z > 0 flags (a buffer read as a ReLU mask keeps them)."""
         port = _port(name, "buf_")
         if all(r["port"] != port for r in self.ram_reads):  # one read port per buffer
             self.ram_reads.append({"port": port, "stage": stage, "ahead": stage - RAM_AHEAD,
-                                   "wire": f"{port}_rdata"})
-        return f"{port}_rdata"
+                                   "wire": f"{port}_rdata",
+                                   "flags": bool(self.rams[name]["flags"])})
+        return f"{port}_rpos" if flags else f"{port}_rdata"
 
     def _tap(self, tap: WeightTap, inner: int, stage: int) -> dict[str, Any]:
         rows, cols = param_shapes(self.plan.spec)[tap.matrix]
@@ -225,7 +227,7 @@ class _PassView:
         t = self.timing
         self.mask_buffer = self.mask_ram = None
         if p.mask_buffer in self.rams:
-            self.mask_ram = self._ram_read(p.mask_buffer, t.stream)
+            self.mask_ram = self._ram_read(p.mask_buffer, t.stream, flags=True)
         elif p.mask_buffer:
             self.mask_buffer = self._row(p.mask_buffer, t.stream, p.length)
         self.store = None
@@ -334,6 +336,9 @@ class _PassView:
             decls += [(f"output wire [{sw - 1}:0]                 {r['port']}_rsample", None),
                       (f"output wire [{gw - 1}:0]                 {r['port']}_rgroup", None),
                       (f"input  wire [{kw - 1}:0]               {r['port']}_rdata", None)]
+            if r["flags"]:
+                decls.append((f"input  wire [{self.k - 1}:0]                 {r['port']}_rpos",
+                              None))
         for w in self.weights_list:
             waive = f"{w['port']}: {w['partial']}" if w["partial"] else None
             decls.append((f"input  wire [{w['words']}*WIDTH-1:0] {w['port']}", waive))
@@ -386,7 +391,8 @@ def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
     """The buffers kept in block RAM (sample_buffer.sv): a pass's streamed values that one
     other pass, grouped alike (same K and length), reads only a group at a time at a stage
     RAM_AHEAD or more past its issue stage: as its ReLU mask and as the stream-indexed input of an
-    outer product. Name -> {"owner", "reader", "stage"}; the other buffers are registers."""
+    outer product. Name -> {"owner", "reader", "stage", "flags"} (flags: the reader's mask,
+    so the buffer keeps each word's z > 0 flag); the other buffers are registers."""
     out: dict[str, dict[str, Any]] = {}
     for owner in plan.passes:
         name = owner.store
@@ -413,7 +419,8 @@ def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
             continue
         if r.mask_buffer != name and not whole:
             continue
-        out[name] = {"owner": owner.name, "reader": r.name, "stage": t.stream}
+        out[name] = {"owner": owner.name, "reader": r.name, "stage": t.stream,
+                     "flags": r.mask_buffer == name}
     return out
 
 
@@ -573,6 +580,7 @@ def _ram_context(plan: Plan, name: str, info: dict[str, Any]) -> dict[str, Any]:
     owner = next(p for p in plan.passes if p.name == info["owner"])
     return {"port": _port(name, "buf_"), "name": name, "owner": info["owner"],
             "reader": info["reader"], "groups": owner.groups, "lanes": owner.k,
+            "flags": info["flags"],
             "sample_width": _clog2(plan.spec.batch + 1), "group_width": _clog2(owner.groups)}
 
 
