@@ -139,10 +139,14 @@ def test_fits_the_part():
     assert tiny["TRELLIS_COMB"] == 6565 + 2 * 955
     assert timing.fits(tiny, cap) == (True, [])
     ok, over = timing.fits({"MULT18X18D": 4 * 910, "TRELLIS_FF": 204_096}, cap)
-    assert not ok and len(over) == 2 and "MULT18X18D 3640 > 156" in over[0]
-    # logic and flip-flops only up to FILL_LIMIT of the part, hard blocks all of them
+    assert not ok and len(over) == 2 and "MULT18X18D 3640 > 78 of 156" in over[0]
+    # logic and flip-flops only up to FILL_LIMIT of the part, multipliers up to half of
+    # them (more does not route), the other hard blocks all of them
     assert not timing.fits({"TRELLIS_FF": int(0.95 * cap["TRELLIS_FF"])}, cap)[0]
-    assert timing.fits({"MULT18X18D": 156}, cap)[0]
+    assert timing.fits({"MULT18X18D": 78}, cap)[0]
+    ok, over = timing.fits({"MULT18X18D": 92}, cap)
+    assert not ok and over == ["MULT18X18D 92 > 78 of 156 (more does not route)"]
+    assert timing.fits({"DP16KD": 208, "TRELLIS_RAMW": cap["TRELLIS_RAMW"]}, cap)[0]
 
 
 def test_hierarchy_estimate_and_lanes():
@@ -298,3 +302,30 @@ def test_a_run_stopped_part_way_keeps_the_earlier_results(tmp_path):
     flow.save({"new": {"status": "timeout", "module": "grad_store"}}, final=True)
     doc = json.loads((flow.out / "timing.json").read_text())
     assert set(doc["units"]) == {"kept", "new"}
+
+
+def test_a_lane_over_half_the_multipliers_is_timed_as_its_parts(tmp_path):
+    """A pe_outer of two rows of 24 32-bit products (4 MULT18X18D each): the module (192)
+    and its one-row lane (96) are over half the part's 156 multipliers, so the lane is
+    recorded as too big and its multiplier (fx_mul, as the lane instantiates it) is queued
+    in its place."""
+    spec = make_spec()   # Q8.24: a 32 x 32 product is four 18 x 18 pieces
+    generate(spec, tmp_path / "d", "verilog")
+    flow = timing._Flow(tmp_path / "d", timing.check_target("ecp5"), 60, "heap",
+                        lambda _: None, None)
+    params = {"R": "2", "C": "24", "WIDTH": "32", "FRAC": "24", "MUL_LATENCY": "3"}
+    mods = flow.elaborate(["fx_mul18.sv", "fx_mul.sv", "pe_outer.sv"], "pe_outer", params,
+                          tag="pe")
+    (top,) = [n for n, m in mods.items() if m.hdlname == "pe_outer"]
+    assert timing.estimate(mods, top, True)["MULT18X18D"] == 2 * 24 * 4
+    unit = timing.Unit(timing._unit_key("pe_outer", mods[top].params), "submodule", top,
+                       "pe_outer", mods[top].params, 1, "top.u_pe", "the PE", mods)
+    flow.push(unit, 2)
+    lane_key = timing._unit_key("pe_outer", {**mods[top].params, "R": "1"})
+    assert flow.done[unit.key]["timed_instead"] == [lane_key]
+    lane = flow.done[lane_key]
+    assert lane["status"] == "too big" and lane["kind"] == "lane"
+    assert "MULT18X18D 96 > 78 of 156 (more does not route)" in lane["detail"]
+    (queued,) = [u for *_, u in flow.pending]
+    assert queued.hdlname == "fx_mul" and queued.kind == "submodule"
+    assert lane["timed_instead"] == [queued.key]

@@ -100,6 +100,13 @@ TARGETS: dict[str, Target] = {
 # placed whole: placement near a full part is slow and its figure says little.
 FILL_LIMIT = 0.9
 HARD_BLOCKS = ("MULT18X18D", "ALU54B", "DP16KD", "TRELLIS_RAMW")
+# ... nor one using more than this share of the part's multipliers: the routing of the
+# ECP5's DSP rows congests. Measured with nextpnr-ecp5 0.11.1 on the paper design's units
+# (2026-12-17): 73 of the 156 MULT18X18D (the tiny design whole) route in minutes; 92 (a
+# pe_outer row of 23 products, a pe_distributive lane of N = 23), 112 and 120 did not
+# route in 900-3000 s with router1, nor with router2 (8,019 wires still overused after
+# 45 minutes).
+BLOCK_LIMITS = {"MULT18X18D": 0.5}
 
 # Modules made of K identical lanes: timed with these parameters when too big as they are.
 LANE_PARAMS: dict[str, dict[str, int]] = {
@@ -107,7 +114,7 @@ LANE_PARAMS: dict[str, dict[str, int]] = {
     "pe_collective": {"K": 1},  # K streamed inputs into the same M sums
     "pe_outer": {"R": 1},  # R x C independent products: one row of them
 }
-MAX_DEPTH = 3  # how far below the top's modules lanes are looked for
+MAX_DEPTH = 4  # how far below the top's modules lanes and their parts are looked for
 ELABORATION = 2  # the elaboration script's version (a cached hierarchy of another is redone)
 UNITS = "units"
 
@@ -306,14 +313,17 @@ def need_from_cells(cells: dict[str, int]) -> dict[str, int]:
 
 def fits(need: dict[str, int], capacity: dict[str, int]) -> tuple[bool, list[str]]:
     """Whether ``need`` fits ``capacity`` (logic and flip-flops up to :data:`FILL_LIMIT`,
-    hard blocks up to all of them); the reasons it does not."""
+    multipliers up to :data:`BLOCK_LIMITS`, the other hard blocks up to all of them); the
+    reasons it does not."""
     over = []
     for res, n in sorted(need.items()):
         if res not in capacity:
             continue
-        limit = capacity[res] if res in HARD_BLOCKS else int(FILL_LIMIT * capacity[res])
+        share = BLOCK_LIMITS.get(res, 1.0) if res in HARD_BLOCKS else FILL_LIMIT
+        limit = int(share * capacity[res])
         if n > limit:
-            over.append(f"{res} {n} > {limit} of {capacity[res]}")
+            why = " (more does not route)" if res in BLOCK_LIMITS else ""
+            over.append(f"{res} {n} > {limit} of {capacity[res]}{why}")
     return not over, over
 
 
