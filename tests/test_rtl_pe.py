@@ -137,13 +137,15 @@ def test_pe_distributive(fmt, n_in, k, extra):
               "ACC_WIDTH": pw + math.ceil(math.log2(n_in + 1)), "MUL_LATENCY": MUL_LATENCY,
               "LEVELS": levels, "POS": int(levels > 0)}
     samples = _run(fmt, "pe_distributive", params,
-                   {"cycles": cycles, "outputs": ["z", "pos"], "drain": depth + 2})
+                   {"cycles": cycles, "outputs": ["z", "pos", "neg"], "drain": depth + 2})
     arith = FixedArith(n)
     for t, i in enumerate(issued):
         want = arith.dense(xs[t][None, :], ws[t], bs[t])[0]
         np.testing.assert_array_equal(_unpack(samples[i + depth]["z"], k, w_), want, err_msg=t)
         want_pos = (want > 0) if levels > 0 else np.zeros(k, dtype=bool)
         np.testing.assert_array_equal(_unpack(samples[i + depth]["pos"], k, 1) != 0, want_pos,
+                                      err_msg=t)
+        np.testing.assert_array_equal(_unpack(samples[i + depth]["neg"], k, 1) != 0, want < 0,
                                       err_msg=t)
         if i + 1 < len(cycles) and cycles[i + 1]["en"] == 0:  # held through a bubble
             np.testing.assert_array_equal(_unpack(samples[i + depth + 1]["z"], k, w_), want,
