@@ -261,8 +261,10 @@ def test_pe_collective(fmt, m, k, length):
      (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
      # the RAM form with beats that start inside a group and wrap round the lanes
      (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
-     (6, 4, 2, 0, 3, 5), (4, 3, 2, 0, 2, 0),
-     # beats wider than half a group: the FIFO form
+     (6, 4, 2, 0, 3, 5), (4, 3, 2, 0, 2, 0), (7, 6, 2, 0, 4, 6), (8, 5, 3, 0, 4, 9),
+     # ... past 16 lanes: the lanes read through bank registers (a partial last bank)
+     (6, 10, 2, 0, 1, 4), (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 8, 3), (4, 19, 1, 0, 5, 2),
+     # beats wider than a third of a group (a quarter past 16 lanes): the FIFO form
      (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
