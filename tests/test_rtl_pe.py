@@ -259,7 +259,8 @@ def test_pe_collective(fmt, m, k, length):
      (5, 1, 2, 0, 1, 2), (5, 12, 5, 1, 4, 0), (3, 2, 4, 0, 1, 0),
      # more than a read-out block (64 words, or 32 beats of 3): the store shifts
      (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
-     # the RAM form with beats that start inside a group and wrap round the lanes
+     # beats that start inside a group and wrap round the lanes: the RAM form, but for
+     # (7, 4, 2, 0, 4, 6) and (8, 3, 3, 0, 4, 9), whose beats are over a third of a group
      (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
      (6, 4, 2, 0, 3, 5), (4, 3, 2, 0, 2, 0), (7, 6, 2, 0, 4, 6), (8, 5, 3, 0, 4, 9),
      # ... past 16 lanes: the lanes read through bank registers (a partial last bank)
@@ -273,8 +274,8 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     before rd_next. Groups arrive in order with random gaps; the read-out starts on the
     third cycle after the last update (as the top's status beat guarantees), with
     rd_rewind high until then; rd_out holds the store's words and zeros elsewhere. Row
-    groups of more than one group and a beat at most half a group use the RAM form, the
-    others the FIFO form."""
+    groups of more than one group and a beat at most a third of a group (a quarter past 16
+    lanes) use the RAM form, the others the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
     batch = 3
