@@ -260,22 +260,24 @@ def test_pe_collective(fmt, m, k, length):
      # more than a read-out block (64 words, or 32 beats of 3): the store shifts
      (9, 8, 4, 0, 1, 70), (10, 11, 3, 1, 3, 2), (13, 7, 4, 0, 16, 5),
      # beats that start inside a group and wrap round the lanes: the RAM form, but for
-     # (7, 4, 2, 0, 4, 6) and (8, 3, 3, 0, 4, 9), whose beats are over a third of a group
-     (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 3, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
-     (6, 4, 2, 0, 3, 5), (4, 3, 2, 0, 2, 0), (7, 6, 2, 0, 4, 6), (8, 5, 3, 0, 4, 9),
+     # (7, 4, 2, 0, 4, 6) and (8, 3, 3, 0, 4, 9), whose beats are over a quarter of a group
+     (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 2, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
+     (6, 4, 2, 0, 2, 5), (5, 1, 3, 0, 1, 2), (7, 6, 2, 0, 3, 6), (8, 5, 3, 0, 4, 9),
      # ... past 16 lanes: the lanes read through bank registers (a partial last bank)
-     (6, 10, 2, 0, 1, 4), (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 8, 3), (4, 19, 1, 0, 5, 2),
-     # beats wider than a third of a group (a quarter past 16 lanes): the FIFO form
-     (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9)],
+     (6, 10, 2, 0, 1, 4), (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 7, 3), (4, 19, 1, 0, 4, 2),
+     # beats wider than a quarter of a group (a fifth past 16 lanes): the FIFO form
+     (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9), (4, 3, 2, 0, 2, 0), (5, 12, 3, 0, 8, 3)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
     """Two jobs: the first one's read-out is cut short after half its beats (as by a
-    reset), the second is read in full, each beat held for a random number of cycles
-    before rd_next. Groups arrive in order with random gaps; the read-out starts on the
-    third cycle after the last update (as the top's status beat guarantees), with
-    rd_rewind high until then; rd_out holds the store's words and zeros elsewhere. Row
-    groups of more than one group and a beat at most a third of a group (a quarter past 16
-    lanes) use the RAM form, the others the FIFO form."""
+    reset), the second is read in full, each beat held for 0-2 cycles before rd_next
+    (often back to back). Groups arrive in order with random gaps, each announced the
+    cycle before (upd_next_*), and some gaps announce an update that does not come (as a
+    reset or an abort cancels one); the read-out starts on the third cycle after the last
+    update (as the top's status beat guarantees), with rd_rewind high until then; rd_out
+    holds the store's words and zeros elsewhere. Row groups of more than one group and a
+    beat at most a quarter of a group (a fifth past 16 lanes) use the RAM form, the others
+    the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
     batch = 3
@@ -286,6 +288,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
     beats = math.ceil((offset + rows * cols) / words) + 1
     idle = {"rst": 0, "upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0,
+            "upd_next_valid": 0, "upd_next_load": 0, "upd_next_group": 0,
             "rd_next": 0, "rd_rewind": 1}
     cycles: list[dict[str, int]] = [idle | {"rst": 1}] * 2   # the reset after power-up
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
@@ -307,7 +310,13 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
                         terms[lane] = 0  # the padding lanes of a partial group
                 cycles.append(idle | {"upd_valid": 1, "upd_load": int(sample == 0),
                                       "upd_group": g, "upd_terms": _pack(terms, tw)})
-                cycles.extend([idle] * int(rng.integers(0, 2)))
+                if sample < batch - 1 or g < groups - 1:
+                    # a gap, in which an update may be announced and cancelled
+                    for _ in range(int(rng.integers(0, 3))):
+                        cycles.append(idle | ({"upd_next_valid": 1,
+                                               "upd_next_load": int(rng.integers(0, 2)),
+                                               "upd_next_group": int(rng.integers(0, groups))}
+                                              if rng.random() < 0.3 else {}))
         # Read the beats in order from 0, the store's elements being result words
         # offset.., the other words zero.
         results = list(nx.sat(acc, n).reshape(-1))
@@ -317,13 +326,23 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
                     if 0 <= b * words + j - offset < rows * cols else 0
                     for j in range(words)]
             beat = idle | {"rd_rewind": 0}
-            for _ in range(int(rng.integers(1, 3))):
+            # held for 0-2 cycles (beat 0 for 1-2): often taken in the cycle after the
+            # beat before, as the top takes beats back to back
+            for _ in range(int(rng.integers(0 if b else 1, 3))):
                 checks.append((len(cycles), want))
                 cycles.append(beat)
+            checks.append((len(cycles) - 1, want))   # rd_out in the cycle that takes it
             cycles.append(beat | {"rd_next": 1})
 
     job(beats // 2)
     job(beats)
+    # every update announced the cycle before (a cycle may also announce one that a gap
+    # then cancels, above)
+    for i in range(1, len(cycles)):
+        if cycles[i]["upd_valid"]:
+            cycles[i - 1] = cycles[i - 1] | {
+                "upd_next_valid": 1, "upd_next_load": cycles[i]["upd_load"],
+                "upd_next_group": cycles[i]["upd_group"]}
     params = {"ROWS": rows, "COLS": cols, "K": k, "BY_COL": by_col, "WIDTH": w_,
               "TERM_WIDTH": tw, "ACC_WIDTH": acc_w, "WORDS": words, "OFFSET": offset,
               "GROUP_WIDTH": max(1, math.ceil(math.log2(groups))),

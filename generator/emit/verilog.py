@@ -271,6 +271,10 @@ class _PassView:
                                   "rows": _op_len(o.d),
                                   "comment": f"{o.grad}[:, l] += {dc} x {xc}[l]"})
         self.bias = []
+        # a store's update is announced from the stage before its own (upd_next_*): every
+        # store's update stage (the stream, the outer products, a post result) is past issue
+        if p.bias and t.stream < 1:
+            raise RuntimeError(f"{p.name}: a bias gradient at the issue stage cannot be announced")
         for o in p.bias:
             prefix = self._grad(o.grad, k, self.w)
             self.bias.append({"prefix": prefix, "comment": f"{o.grad}[l] += stream_l"})
@@ -353,7 +357,11 @@ class _PassView:
                       (f"output wire [{g['group_width'] - 1}:0]                 "
                        f"{g['prefix']}_group", None),
                       (f"output wire [{g['lanes']}*{g['term_width']}-1:0] {g['prefix']}_terms",
-                       None)]
+                       None),
+                      (f"output wire                        {g['prefix']}_next_valid", None),
+                      (f"output wire                        {g['prefix']}_next_load", None),
+                      (f"output wire [{g['group_width'] - 1}:0]                 "
+                       f"{g['prefix']}_next_group", None)]
         return [{"decl": d, "waive": w} for d, w in decls]
 
     def context(self) -> dict[str, Any]:
