@@ -450,21 +450,29 @@ def test_sample_buffer(batch, groups, lanes, flags):
     assert seen == {-1, 0, 1}   # the flags were checked on words of each sign
 
 
-@pytest.mark.parametrize("fmt", ["q4_12", "q4_12n", "q8_24", "q6_10", "q3_13", "q4_12s2"])
-def test_tanh_pwl(fmt):
+@pytest.mark.parametrize(("fmt", "extra"), [("q4_12", 0), ("q4_12n", 0), ("q8_24", 0),
+                                           ("q6_10", 0), ("q3_13", 0), ("q4_12s2", 0),
+                                           ("q4_12", 9), ("q8_24", 5), ("q4_12s2", 3)])
+def test_tanh_pwl(fmt, extra):
+    """y = tanh_pwl(z) at every knot, beside them, at the extremes and at random; with a z
+    ``extra`` bits wider than the format (an accumulator), y = tanh_pwl(sat(z)) for z over
+    the whole wider range."""
     n = FORMATS[fmt]
     r = int(n.tanh_range * n.one)
     step = 1 << n.tanh_index_shift
     knots = np.arange(-r, r + 1, step)
+    lo, hi = n.raw_min << extra, ((n.raw_max + 1) << extra) - 1   # z's range
     z = np.concatenate([knots, knots - 1, knots + 1, [n.raw_min, n.raw_max, 0, -1, 1],
-                        np.random.default_rng(3).integers(n.raw_min, n.raw_max, 200)])
-    z = np.clip(z, n.raw_min, n.raw_max)
+                        [lo, hi, n.raw_min - 1, n.raw_max + 1],
+                        np.random.default_rng(3).integers(n.raw_min, n.raw_max, 200),
+                        np.random.default_rng(4).integers(lo, hi, 100 if extra else 0)])
+    z = np.clip(z, lo, hi)
     lat = POST_MUL_LATENCY
-    samples = _run(fmt, "tanh_pwl", {"LATENCY": lat}, {
+    samples = _run(fmt, "tanh_pwl", {"LATENCY": lat, "IN_WIDTH": n.width + extra}, {
         "outputs": ["y"], "drain": lat + 1,
-        "cycles": [{"en": 1, "z": _pack([v], n.width)} for v in z]})
+        "cycles": [{"en": 1, "z": _pack([v], n.width + extra)} for v in z]})
     got = np.array([_unpack(s["y"], 1, n.width)[0] for s in samples[lat:lat + len(z)]])
-    np.testing.assert_array_equal(got, nx.tanh_pwl(z, n))
+    np.testing.assert_array_equal(got, nx.tanh_pwl(nx.sat(z, n), n))
 
 
 @pytest.mark.parametrize(("fmt", "latency", "out_reg", "mul18"),

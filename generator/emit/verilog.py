@@ -281,9 +281,12 @@ class _PassView:
         self.post = []
         for po, pt in zip(p.post, t.posts, strict=True):
             kind = post_kind(po.kind)
-            # the pass's own collective outputs are read as they leave the PE
-            ins = [(local, "collect_y" if p.collective and buf == p.collective.out
-                    else self._row(buf, stage, po.length))
+            # the pass's own collective outputs are read as they leave the PE; tanh reads
+            # them unsaturated (its range test is the saturation's too): (name, row, width)
+            ins = [((local, "collect_acc", str(self.collective["acc_width"]))
+                    if po.kind == "tanh" else (local, "collect_y", "WIDTH"))
+                   if p.collective and buf == p.collective.out
+                   else (local, self._row(buf, stage, po.length), "WIDTH")
                    for local, buf, stage in zip(kind.inputs, po.ins, pt.reads, strict=True)]
             bias = self._grad(po.bias_grad, po.length, self.w) if po.bias_grad else None
             if kind.stores_q:
