@@ -263,10 +263,13 @@ def test_pe_collective(fmt, m, k, length):
      # (7, 4, 2, 0, 4, 6) and (8, 3, 3, 0, 4, 9), whose beats are over a quarter of a group
      (7, 4, 2, 0, 4, 6), (6, 5, 2, 0, 2, 1), (8, 3, 3, 0, 4, 9), (4, 4, 2, 0, 2, 3),
      (6, 4, 2, 0, 2, 5), (5, 1, 3, 0, 1, 2), (7, 6, 2, 0, 3, 6), (8, 5, 3, 0, 4, 9),
-     # ... past 16 lanes: the lanes read through bank registers (a partial last bank)
-     (6, 10, 2, 0, 1, 4), (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 7, 3), (4, 19, 1, 0, 4, 2),
-     # beats wider than a quarter of a group (a fifth past 16 lanes): the FIFO form
-     (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9), (4, 3, 2, 0, 2, 0), (5, 12, 3, 0, 8, 3)],
+     # ... past 16 lanes: the lanes read through group and bank registers (a partial last
+     # bank; beats of a seventh of a group, at the form's limit for 20, 27 and 34 lanes)
+     (6, 10, 2, 0, 1, 4), (6, 10, 2, 0, 3, 4), (4, 9, 3, 0, 4, 7), (5, 12, 3, 0, 5, 3),
+     (6, 17, 2, 0, 5, 2), (4, 19, 1, 0, 2, 2), (5, 40, 2, 0, 3, 5),
+     # beats wider than a quarter of a group (a seventh past 16 lanes): the FIFO form
+     (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9), (4, 3, 2, 0, 2, 0), (5, 12, 3, 0, 8, 3),
+     (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 6, 3)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
     """Two jobs: the first one's read-out is cut short after half its beats (as by a
@@ -276,7 +279,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     reset or an abort cancels one); the read-out starts on the third cycle after the last
     update (as the top's status beat guarantees), with rd_rewind high until then; rd_out
     holds the store's words and zeros elsewhere. Row groups of more than one group and a
-    beat at most a quarter of a group (a fifth past 16 lanes) use the RAM form, the others
+    beat at most a quarter of a group (a seventh past 16 lanes) use the RAM form, the others
     the FIFO form."""
     n = FORMATS["q4_12"]
     w_, tw = n.width, 2 * n.width - n.frac_bits
