@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CONFIG ?= configs/paper.toml
 
-.PHONY: demo test lint train bench sb3 clean generate cosim tools synth timing timeline firmware baselines lock
+.PHONY: demo test lint train bench sb3 sb3-install sb3-table clean generate cosim tools synth timing timeline firmware baselines lock
 
 # Every package at the exact version of requirements.lock: training numbers depend on the
 # versions (docs/training.md, Reproducibility).
@@ -47,10 +47,24 @@ test: $(STAMP) tools
 # Stable-Baselines3's check_env on the flat and the goal-conditioned env: the pinned SB3 and
 # the CPU build of torch, within the lock's versions of everything else.
 SB3 := stable-baselines3==2.9.2
-sb3: $(STAMP)
+sb3: sb3-install
+	$(BIN)/python -m pytest -q -m sb3
+
+sb3-install: $(STAMP)
 	$(BIN)/pip install --quiet 'torch==2.13.0'
 	$(BIN)/pip install --quiet -c $(LOCK) '$(SB3)'
-	$(BIN)/python -m pytest -q -m sb3
+
+# Table I's SB3 rows (docs/training.md): TD3 as offered, with the learning aids, and TD3 +
+# HER on the goal-conditioned env, scored by the evaluation protocol (bench/sb3_baseline.py;
+# about 20 minutes a run on this machine).
+SB3_TASKS    ?= A B C D E F
+SB3_VARIANTS ?= plain aids her
+SB3_SEEDS    ?= 0
+SB3_OUT      ?= runs/sb3
+sb3-table: sb3-install
+	@for t in $(SB3_TASKS); do for v in $(SB3_VARIANTS); do for s in $(SB3_SEEDS); do \
+		$(BIN)/python -m bench.sb3_baseline --task $$t --variant $$v --seed $$s --out $(SB3_OUT) || exit 2; \
+	done; done; done
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -82,11 +82,14 @@ class Score:
     starts: int
 
 
-def score_policy(task: str, distribution: str, act: Policy, seeds: Sequence[int]) -> Score:
-    """Run ``act(obs) -> action`` once from each seeded start of ``task``."""
+def score_policy(task: str, distribution: str, act: Policy, seeds: Sequence[int],
+                 goal_conditioned: bool = False) -> Score:
+    """Run ``act(obs) -> action`` once from each seeded start of ``task`` (of its
+    goal-conditioned variant, whose observations are dicts, with ``goal_conditioned``)."""
     if not seeds:
         raise ConfigError("a policy needs at least one start to be scored on")
-    env = make_env(task, distribution=distribution)
+    env = make_env(task, distribution=distribution,
+                   **({"goal_conditioned": True} if goal_conditioned else {}))
     wins, returns = 0, []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
