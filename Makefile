@@ -55,8 +55,7 @@ sb3-install: $(STAMP)
 	$(BIN)/pip install --quiet -c $(LOCK) '$(SB3)'
 
 # Table I's SB3 rows (docs/training.md): TD3 as offered, with the learning aids, and TD3 +
-# HER on the goal-conditioned env, scored by the evaluation protocol (bench/sb3_baseline.py;
-# about 20 minutes a run on this machine).
+# HER on the goal-conditioned env, scored by the evaluation protocol (bench/sb3_baseline.py).
 SB3_TASKS    ?= A B C D E F
 SB3_VARIANTS ?= plain aids her
 SB3_SEEDS    ?= 0
