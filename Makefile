@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CONFIG ?= configs/paper.toml
 
-.PHONY: demo test lint train bench sb3 sb3-install sb3-table clean generate cosim tools synth timing timeline firmware baselines lock
+.PHONY: demo test lint train sweep bench sb3 sb3-install sb3-table clean generate cosim tools synth timing timeline firmware baselines lock
 
 # Every package at the exact version of requirements.lock: training numbers depend on the
 # versions (docs/training.md, Reproducibility).
@@ -74,6 +74,16 @@ EPISODES ?= 2000
 SEED     ?= 0
 train: $(STAMP)
 	$(BIN)/python -m ddpg train --task $(TASK) --backend $(BACKEND) --episodes $(EPISODES) --seed $(SEED)
+
+# A grid of training runs, each evaluated, as Ray tasks on this machine's cores, then its
+# report (SWEEP_DIR/report.md and curves-TASK.png); a re-issued sweep skips finished runs and
+# resumes the others. The default grid is small (task A, seeds 0 and 1, fixed backend, 2,000
+# episodes); e.g. SWEEP_ARGS="--tasks A-F --seeds 0-4 --backends fixed,float", and
+# --address HOST:PORT for a Ray cluster (docs/training.md, Sweeps).
+SWEEP_DIR  ?= runs/sweep
+SWEEP_ARGS ?= --tasks A --seeds 0,1
+sweep: $(STAMP)
+	$(BIN)/python -m ddpg sweep $(SWEEP_DIR) $(SWEEP_ARGS)
 
 # The exported policy and the control loop, built on this host with gcc -std=c99 -Wall -Wextra
 # -pedantic -Werror against host versions of the board_* hooks (firmware/host_board.c), and

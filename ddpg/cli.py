@@ -4,6 +4,10 @@
                          [--distribution wide|paper]
     python -m ddpg evaluate RUN_DIR [RUN_DIR ...] [--validation 20 --test 50]
     python -m ddpg export CHECKPOINT --out firmware/build/ [--check]
+    python -m ddpg sweep SWEEP_DIR --tasks A-F --seeds 0-4 --backends fixed,float
+                         [--design CONFIG ...] [--grid NAME=V1,V2 ...] [--set NAME=VALUE ...]
+                         [--episodes N] [--cpus N | --address RAY_ADDRESS]
+    python -m ddpg report SWEEP_DIR [--out FILE]
 
 User errors print one ``error:`` line and exit with status 2.
 """
@@ -116,6 +120,103 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _letters(text: str) -> tuple[str, ...]:
+    """Tasks: ``A,C,E`` or a range ``A-F`` (either case)."""
+    out: list[str] = []
+    for part in text.upper().replace(" ", "").split(","):
+        lo, sep, hi = part.partition("-")
+        if sep and len(lo) == len(hi) == 1 and lo <= hi:
+            out.extend(chr(c) for c in range(ord(lo), ord(hi) + 1))
+        else:
+            out.append(part)
+    bad = [t for t in out if t not in TASK_NAMES]
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown task {bad[0]!r}; tasks are "
+                                         f"{', '.join(TASK_NAMES)}, as A,C or A-F")
+    return tuple(dict.fromkeys(out))
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    """Seeds: ``0,3,7`` or a range ``0-4``."""
+    out: list[int] = []
+    for part in text.replace(" ", "").split(","):
+        lo, sep, hi = part.partition("-")
+        try:
+            if sep:
+                a, b = seed_int(lo), seed_int(hi)
+                if a > b:
+                    raise argparse.ArgumentTypeError(f"seed range {part!r} runs backwards")
+                out.extend(range(a, b + 1))
+            else:
+                out.append(seed_int(part))
+        except argparse.ArgumentTypeError as err:
+            raise argparse.ArgumentTypeError(f"seeds {text!r}: {err} (seeds are whole numbers "
+                                             ">= 0, as 0,2 or 0-4)") from None
+    return tuple(dict.fromkeys(out))
+
+
+def _backends(text: str) -> tuple[str, ...]:
+    out = tuple(dict.fromkeys(b.strip().lower() for b in text.split(",")))
+    bad = [b for b in out if b not in BACKEND_NAMES]
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown backend {bad[0]!r}; choose from "
+                                         f"{', '.join(BACKEND_NAMES)}")
+    return out
+
+
+def _grid_axes(items: list[str]) -> tuple[tuple[str, tuple[object, ...]], ...]:
+    """``--grid NAME=V1,V2``: a setting swept over its values (typed as ``--set``)."""
+    axes: dict[str, tuple[object, ...]] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not text:
+            raise ConfigError(f"--grid {item!r}: expected NAME=VALUE,VALUE,...")
+        try:
+            values = [_parse_set([f"{name}={v.strip()}"])[name] for v in text.split(",")]
+        except ConfigError as err:
+            raise ConfigError(f"--grid {item!r}: {str(err).partition(': ')[2]}") from None
+        axes[name] = tuple(dict.fromkeys(values))
+    return tuple(axes.items())
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .evaluate import MIN_TEST_STARTS
+    from .report import write_report
+    from .sweep import Grid, sweep
+
+    if args.test < MIN_TEST_STARTS:
+        raise ConfigError(f"--test {args.test}: the protocol's test set holds at least "
+                          f"{MIN_TEST_STARTS} starts")
+    fixed = _parse_set(args.set)
+    if args.episodes is not None:
+        fixed["episodes"] = args.episodes
+    grid = Grid(tasks=args.tasks, seeds=args.seeds, backends=args.backends,
+                designs=tuple(dict.fromkeys(args.design or [TrainConfig.design])),
+                axes=_grid_axes(args.grid), fixed=fixed, validation=args.validation,
+                test=args.test)
+    status = sweep(grid, args.sweep_dir, address=args.address, cpus=args.cpus)
+    failed = [s for s in status.values() if s["status"] == "failed"]
+    for s in failed:
+        print(f"failed: {s['name']}: {s['error']}", file=sys.stderr)
+    try:
+        path, _ = write_report(args.sweep_dir)
+        print(f"wrote {path}")
+    except ConfigError as err:
+        print(f"no report: {err}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    if args.out:
+        check_writable(Path(args.out), "--out")
+    path, text = write_report(args.sweep_dir, args.out)
+    print(text, end="")
+    print(f"wrote {path}")
+    return 0
+
+
 def _task(text: str) -> str:
     return text.strip().upper()  # task letters are case-insensitive, as in arm and Gymnasium
 
@@ -163,6 +264,42 @@ def build_parser() -> argparse.ArgumentParser:
                         "(firmware/host_board.c) and check them bit for bit against the "
                         "golden actor")
     p.set_defaults(run=_cmd_export)
+
+    p = sub.add_parser("sweep", help="a grid of training runs, each evaluated, as Ray tasks "
+                                     "(local cores, or a cluster with --address)")
+    p.add_argument("sweep_dir", help="the runs go in here, one directory each (a re-issued "
+                                     "sweep skips finished runs and resumes the others)")
+    p.add_argument("--tasks", type=_letters, default=TASK_NAMES, help="e.g. A,C or A-F "
+                   "(default A-F)")
+    p.add_argument("--seeds", type=_seeds, default=(0,), help="e.g. 0,2 or 0-4 (default 0)")
+    p.add_argument("--backends", type=_backends, default=("fixed",),
+                   help=f"of {', '.join(BACKEND_NAMES)}, e.g. fixed,float (default fixed)")
+    p.add_argument("--design", action="append", help="a design config (repeatable: one run "
+                   "each; default configs/paper.toml)")
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
+                   help="sweep a setting over values, e.g. --grid actor_lr=1e-4,3e-5 "
+                        "(repeatable: the product)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a setting of every run (as ddpg train --set)")
+    p.add_argument("--episodes", type=positive_int, help="episodes per run (default 2000)")
+    p.add_argument("--validation", type=positive_int, default=20,
+                   help="validation starts per checkpoint (default 20)")
+    p.add_argument("--test", type=positive_int, default=50,
+                   help="test starts per checkpoint (default 50, at least 50)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--cpus", type=positive_int,
+                       help="local Ray: runs at a time (default: this machine's cores)")
+    where.add_argument("--address", help="an existing Ray cluster (e.g. ray://head:10001 or "
+                                         "auto); its workers need pechain installed and the "
+                                         "sweep directory on a shared file system")
+    p.set_defaults(run=_cmd_sweep)
+
+    p = sub.add_parser("report", help="aggregate a sweep's evaluated runs: a table over seeds "
+                                      "and learning curves")
+    p.add_argument("sweep_dir")
+    p.add_argument("--out", help="the table's file (default SWEEP_DIR/report.md; the plots "
+                                 "go beside it)")
+    p.set_defaults(run=_cmd_report)
     return parser
 
 

@@ -29,7 +29,7 @@ def test_every_direct_dependency_is_pinned():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
     extras = project["optional-dependencies"]
     wanted = list(project["dependencies"])
-    for extra in ("test", "eda", "dev"):  # what make installs ('.[dev]')
+    for extra in ("test", "eda", "sweep", "dev"):  # what make installs ('.[dev]')
         wanted += [r for r in extras[extra] if not r.startswith("pechain")]
     pins = _pins()
     missing = [r for r in wanted if _norm(re.split(r"[<>=!~\[; ]", r)[0]) not in pins]
