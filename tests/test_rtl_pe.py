@@ -278,9 +278,10 @@ def test_pe_collective(fmt, m, k, length):
 def test_grad_store(rows, cols, k, by_col, words, offset):
     """Two jobs: the first one's read-out is cut short after half its beats (as by a
     reset), the second is read in full, each beat held for 0-2 cycles before rd_next
-    (often back to back). Groups arrive in order with random gaps, each announced the
-    cycle before (upd_next_*), and some gaps announce an update that does not come (as a
-    reset or an abort cancels one); the read-out starts on the third cycle after the last
+    (often back to back); a reset comes between them, an update announced just before it.
+    Groups arrive in order with random gaps, each announced two cycles before
+    (upd_ahead_*), and some gaps announce an update that does not come (as a reset
+    cancels one); the read-out starts on the third cycle after the last
     update (as the top's status beat guarantees), with rd_rewind high until then; rd_out
     holds the store's words and zeros elsewhere. Row groups of more than one group and a
     beat at most a quarter of a group (a seventh past 16 lanes) use the RAM form, the others
@@ -295,7 +296,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     rng = np.random.default_rng(rows * 1000 + cols * 10 + k)
     beats = math.ceil((offset + rows * cols) / words) + 1
     idle = {"rst": 0, "upd_valid": 0, "upd_load": 0, "upd_group": 0, "upd_terms": 0,
-            "upd_next_valid": 0, "upd_next_load": 0, "upd_next_group": 0,
+            "upd_ahead_valid": 0, "upd_ahead_load": 0, "upd_ahead_group": 0,
             "rd_next": 0, "rd_rewind": 1}
     cycles: list[dict[str, int]] = [idle | {"rst": 1}] * 2   # the reset after power-up
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
@@ -320,10 +321,14 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
                 if sample < batch - 1 or g < groups - 1:
                     # a gap, in which an update may be announced and cancelled
                     for _ in range(int(rng.integers(0, 3))):
-                        cycles.append(idle | ({"upd_next_valid": 1,
-                                               "upd_next_load": int(rng.integers(0, 2)),
-                                               "upd_next_group": int(rng.integers(0, groups))}
+                        cycles.append(idle | ({"upd_ahead_valid": 1,
+                                               "upd_ahead_load": int(rng.integers(0, 2)),
+                                               "upd_ahead_group": int(rng.integers(0, groups))}
                                               if rng.random() < 0.3 else {}))
+        # an update that does not come is announced only for a cycle up to the last
+        # update's: not in the cycle before the last update
+        cycles[-2] = cycles[-2] | {"upd_ahead_valid": 0, "upd_ahead_load": 0,
+                                   "upd_ahead_group": 0}
         # Read the beats in order from 0, the store's elements being result words
         # offset.., the other words zero.
         results = list(nx.sat(acc, n).reshape(-1))
@@ -342,14 +347,19 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
             cycles.append(beat | {"rd_next": 1})
 
     job(beats // 2)
+    # an update announced, then a reset that cancels it
+    cycles.append(idle | {"upd_ahead_valid": 1, "upd_ahead_load": 0,
+                          "upd_ahead_group": int(rng.integers(0, groups))})
+    cycles.append(idle | {"rst": 1})
+    cycles.append(idle)
     job(beats)
-    # every update announced the cycle before (a cycle may also announce one that a gap
-    # then cancels, above)
-    for i in range(1, len(cycles)):
+    # every update announced two cycles before (a cycle may also announce one that does
+    # not come, above)
+    for i in range(2, len(cycles)):
         if cycles[i]["upd_valid"]:
-            cycles[i - 1] = cycles[i - 1] | {
-                "upd_next_valid": 1, "upd_next_load": cycles[i]["upd_load"],
-                "upd_next_group": cycles[i]["upd_group"]}
+            cycles[i - 2] = cycles[i - 2] | {
+                "upd_ahead_valid": 1, "upd_ahead_load": cycles[i]["upd_load"],
+                "upd_ahead_group": cycles[i]["upd_group"]}
     params = {"ROWS": rows, "COLS": cols, "K": k, "BY_COL": by_col, "WIDTH": w_,
               "TERM_WIDTH": tw, "ACC_WIDTH": acc_w, "WORDS": words, "OFFSET": offset,
               "GROUP_WIDTH": max(1, math.ceil(math.log2(groups))),

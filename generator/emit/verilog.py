@@ -271,10 +271,21 @@ class _PassView:
                                   "rows": _op_len(o.d),
                                   "comment": f"{o.grad}[:, l] += {dc} x {xc}[l]"})
         self.bias = []
-        # a store's update is announced from the stage before its own (upd_next_*): every
-        # store's update stage (the stream, the outer products, a post result) is past issue
-        if p.bias and t.stream < 1:
-            raise RuntimeError(f"{p.name}: a bias gradient at the issue stage cannot be announced")
+        # a store's update is announced from the stage STORE_AHEAD before its own
+        # (upd_ahead_*): every store's update stage (the outer products, the stream, a post
+        # result, q's read) is that far past issue
+        updates = ([("an outer product", t.outer)] if p.outer_sk or p.outer_ks else []) + (
+            [("a bias gradient", t.stream)] if p.bias else [])
+        for po, pt in zip(p.post, t.posts, strict=True):
+            if po.bias_grad:
+                updates.append((f"{po.kind}'s result", pt.result))
+            if post_kind(po.kind).stores_q:
+                updates.append((f"{po.kind}'s q", pt.reads[0]))
+        for what, stage in updates:
+            if stage < STORE_AHEAD:
+                raise RuntimeError(f"{p.name}: {what} updates a gradient store at stage "
+                                   f"{stage}, which cannot be announced {STORE_AHEAD} "
+                                   "stages ahead")
         for o in p.bias:
             prefix = self._grad(o.grad, k, self.w)
             self.bias.append({"prefix": prefix, "comment": f"{o.grad}[l] += stream_l"})
@@ -361,10 +372,10 @@ class _PassView:
                        f"{g['prefix']}_group", None),
                       (f"output wire [{g['lanes']}*{g['term_width']}-1:0] {g['prefix']}_terms",
                        None),
-                      (f"output wire                        {g['prefix']}_next_valid", None),
-                      (f"output wire                        {g['prefix']}_next_load", None),
+                      (f"output wire                        {g['prefix']}_ahead_valid", None),
+                      (f"output wire                        {g['prefix']}_ahead_load", None),
                       (f"output wire [{g['group_width'] - 1}:0]                 "
-                       f"{g['prefix']}_next_group", None)]
+                       f"{g['prefix']}_ahead_group", None)]
         return [{"decl": d, "waive": w} for d, w in decls]
 
     def context(self) -> dict[str, Any]:
@@ -395,6 +406,7 @@ def _ce(first: int, registers: int) -> str:
     return "{" + ", ".join(f"s{first + j}_post" for j in reversed(range(registers))) + "}"
 
 
+STORE_AHEAD = 2  # a gradient store's update is announced this many stages before it
 RAM_AHEAD = 2  # a sample buffer's read latency: the read register and the output register
 
 
