@@ -103,12 +103,12 @@ class TrainConfig:
     design: str = "configs/paper.toml"
     distribution: str = DEFAULT_DISTRIBUTION  # where episodes start and end (arm.tasks)
     warmup_steps: int = 1000  # uniform random actions before learning starts
-    demo_episodes: int = 20  # scripted-controller episodes put in the replay buffer first
+    demo_episodes: int = 50  # scripted-controller episodes put in the replay buffer first
     binary_magnet: bool = True  # store the magnet command as executed, -1 or +1
     guide_start: float = 0.5  # probability that an episode starts with a scripted prefix ...
     guide_end: float = 0.3
-    guide_decay_episodes: int = 800  # ... linearly decayed over this many episodes
-    guide_max_steps: int = 30  # a guided prefix lasts 1..guide_max_steps steps (uniform)
+    guide_decay_episodes: int = 1600  # ... linearly decayed over this many episodes
+    guide_max_steps: int = 40  # a guided prefix lasts 1..guide_max_steps steps (uniform)
     buffer_size: int = 100_000
     noise_start: float = 0.3  # Gaussian exploration noise, linearly decayed ...
     noise_end: float = 0.1
@@ -118,7 +118,7 @@ class TrainConfig:
     tau: float = AgentConfig.tau
     actor_lr: float = AgentConfig.actor_lr
     critic_lr: float = AgentConfig.critic_lr
-    max_grad_norm: float | None = AgentConfig.max_grad_norm
+    max_grad_norm: float | None = 1.0  # each network's gradient norm, clipped (host Adam)
 
     def curriculum(self) -> PrefixCurriculum:
         """The scripted-prefix curriculum of the ``guide_*`` settings."""

@@ -18,7 +18,7 @@ from ddpg.provenance import RECORDED_PACKAGES, environment_record, single_thread
 from ddpg.train import TrainConfig, Trainer
 
 #: Task A, fixed backend, seed 0, the settings of SHORT_RUN, with requirements.lock installed.
-EXPECTED_SHA256 = "4f356bfacd225aff0316965995173de694ba7fc9d7502b00f8c9b0c7e05d5276"
+EXPECTED_SHA256 = "8e7a2aca1c9685f3ae6299fa4d1e68839aaf2c91287eca701ef08df699ebbd45"
 SHORT_RUN = TrainConfig(task="A", backend="fixed", episodes=30, seed=0, warmup_steps=500,
                         checkpoint_every=30)
 

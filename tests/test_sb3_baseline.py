@@ -37,7 +37,7 @@ def test_the_buffer_stores_the_executed_action() -> None:
 def test_aids_put_the_demonstrations_in_the_buffer_and_store_executed_actions() -> None:
     model = make_model("aids", "A", "wide", seed=3)
     demos = model.replay_buffer.pos
-    assert demos > TrainConfig().demo_episodes  # every step of 20 scripted episodes
+    assert demos > TrainConfig().demo_episodes  # every step of the scripted episodes
     # the magnet's command of every stored demonstration step is as executed: +-1
     assert set(np.unique(model.replay_buffer.actions[:demos, 0, 4])) <= {-1.0, 1.0}
     model.learn(total_timesteps=60)
