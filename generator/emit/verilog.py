@@ -383,7 +383,7 @@ class _PassView:
             "name": self.name, "module": self.module, "summary": self.summary,
             "description": self.description, "length": self.length, "k": self.k,
             "groups": self.groups, "latency": self.latency, "core": self.core,
-            "t": self.timing, "mul_latency": MUL_LATENCY,
+            "t": self.timing, "mul_latency": MUL_LATENCY, "store_ahead": STORE_AHEAD,
             "post_mul_latency": POST_MUL_LATENCY,
             "sample_width": self.sample_width, "group_width": self.group_width,
             "q_group_width": self.q_group_width, "stages": self.stages, "deps": self.deps,
