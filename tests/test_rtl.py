@@ -13,7 +13,7 @@ from functools import cache
 from pathlib import Path
 
 import pytest
-from conftest import CONFIGS, assert_cli_error, require_iverilog, run_python
+from conftest import CONFIGS, PAPER, assert_cli_error, require_iverilog, run_python
 
 from cosim.sim import tool_env
 from generator import __version__
@@ -288,3 +288,62 @@ def test_generate_into_unwritable_path(tmp_path):
     proc = run_python("-m", "generator", "generate", "configs/tiny.toml", "--out",
                       str(blocker / "d"), timeout=120)
     assert proc.returncode == 2 and "cannot write the design" in proc.stderr
+
+
+# (rows, cols, k, by_col, words): both forms, both groupings, the look-ahead's and the
+# chain's lane counts, beats at and past the RAM form's limits
+_FORM_CASES = [(5, 3, 2, 0, 1), (4, 7, 3, 1, 2), (5, 1, 2, 0, 1), (5, 1, 3, 0, 1),
+               (108, 1, 6, 0, 1), (108, 1, 6, 0, 16), (108, 23, 6, 0, 1), (108, 23, 6, 0, 16),
+               (108, 28, 6, 0, 16), (5, 108, 6, 1, 1), (1, 108, 6, 1, 1), (3, 2, 4, 0, 1),
+               (7, 4, 2, 0, 4), (6, 5, 2, 0, 2), (4, 9, 3, 0, 4), (4, 9, 3, 0, 5),
+               (6, 17, 2, 0, 5), (4, 19, 1, 0, 2), (12, 1, 3, 0, 1), (12, 1, 4, 0, 1)]
+
+
+def test_ram_form_mirrors_the_store_module(tmp_path):
+    """``ram_form`` (which picks the stores a column-grouped store is built of) says what
+    the module's own ``USE_RAM`` is, read from the module elaborated by Icarus."""
+    require_iverilog()
+    from generator.emit.verilog import ram_form
+    design = _design("tiny", str(tmp_path))
+    tb = ["module tb;"]
+    for i, (rows, cols, k, by_col, words) in enumerate(_FORM_CASES):
+        tb.append(f"  grad_store #(.ROWS({rows}), .COLS({cols}), .K({k}), .BY_COL({by_col}), "
+                  f".WORDS({words}), .TERM_WIDTH(40), .ACC_WIDTH(43), .GROUP_WIDTH(8), "
+                  f".BEAT_WIDTH(16)) u{i} ();")
+    tb.append("  initial begin")
+    tb += [f'    $display("form {i} %0d", u{i}.USE_RAM);' for i in range(len(_FORM_CASES))]
+    tb += ["  end", "endmodule"]
+    (tmp_path / "tb.sv").write_text("\n".join(tb) + "\n")
+    rtl = design / "rtl"
+    exe = tmp_path / "tb.vvp"
+    subprocess.run(["iverilog", "-g2012", "-o", str(exe), "-s", "tb", str(rtl / "fx_sat.sv"),
+                    str(rtl / "grad_store.sv"), str(tmp_path / "tb.sv")],
+                   check=True, capture_output=True, text=True)
+    out = subprocess.run(["vvp", "-n", str(exe)], check=True, capture_output=True,
+                         text=True).stdout
+    got = {int(m[1]): int(m[2]) for m in re.finditer(r"form (\d+) (\d+)", out)}
+    assert len(got) == len(_FORM_CASES)
+    for i, (rows, cols, k, by_col, words) in enumerate(_FORM_CASES):
+        assert got[i] == int(ram_form(rows, cols, k, bool(by_col), words)), _FORM_CASES[i]
+    assert len(set(got.values())) == 2   # both forms among the cases
+
+
+def test_column_grouped_stores_are_built_of_row_stores():
+    """The paper design's dW1a (5 x 108, K = 6 columns of every row a group) is five 108 x 1
+    RAM-form stores, each taking its row's 6 terms of the group and its 108 result words;
+    at 512 bits a beat is past the RAM form's limit and the store stays one FIFO-form store."""
+    text = render(elaborate(load_spec(PAPER)))[f"{TOP}.sv"]
+    for r in range(5):
+        block = text[text.index(f"u_g_actor_w1_r{r} ("):]
+        block = block[:block.index(");")]
+        assert f"g_actor_w1_terms[{r * 240} +: 240]" in block
+        assert f"g_actor_w1_r{r}_out" in block
+        head = text[:text.index(f"u_g_actor_w1_r{r} (")]
+        head = head[head.rindex("grad_store #("):]
+        assert ".ROWS(108), .COLS(1), .K(6), .BY_COL(0)" in head
+        assert f".OFFSET({2592 + 108 * r})" in head
+    assert "| g_actor_w1_r4_out" in text
+    spec = load_spec(PAPER)
+    wide = dataclasses.replace(spec, hardware=dataclasses.replace(spec.hardware, stream_bits=512))
+    text = render(elaborate(wide))[f"{TOP}.sv"]
+    assert "u_g_actor_w1 (" in text and "u_g_actor_w1_r0" not in text

@@ -410,6 +410,35 @@ STORE_AHEAD = 2  # a gradient store's update is announced this many stages befor
 RAM_AHEAD = 2  # a sample buffer's read latency: the read register and the output register
 
 
+def ram_form(rows: int, cols: int, k: int, by_col: bool, words: int) -> bool:
+    """Whether ``grad_store`` takes its RAM form for these parameters: its ``USE_RAM``
+    (templates/verilog/grad_store.sv.j2), which this mirrors."""
+    lanes = rows * k if by_col else k * cols
+    span = cols if by_col else rows
+    ahead = 5 if k * cols > 16 else 2
+    return not by_col and span > k and (ahead + 2) * words <= lanes + 1
+
+
+def store_parts(rows: int, cols: int, k: int, by_col: bool, words: int) -> list[dict[str, int]]:
+    """The ``grad_store`` instances a gradient store is built of, in result order.
+
+    A store updated by column groups (K columns of every row) whose rows, each a
+    COLS x 1 store of groups of K consecutive elements, take the RAM form is built as ROWS
+    such stores: row r's K terms are lanes r*K .. r*K+K-1 of the group's update (the
+    FIFO form's lane order) and its elements are the store's result words r*COLS ..
+    r*COLS+COLS-1. The FIFO form would move every element on every update (the paper
+    design's dW1a: 540 words), the RAM form reads and writes the group's row only. Any
+    other store is one instance. Each part: ``rows``, ``cols``, ``by_col`` (its
+    parameters), ``offset`` (its first element's word in the store), ``lane0`` and
+    ``lanes`` (its slice of the update's terms)."""
+    if by_col and ram_form(cols, 1, k, False, words):
+        return [{"rows": cols, "cols": 1, "by_col": 0, "offset": r * cols, "lane0": r * k,
+                 "lanes": k, "suffix": f"_r{r}" if rows > 1 else ""} for r in range(rows)]
+    lanes = rows * k if by_col else k * cols
+    return [{"rows": rows, "cols": cols, "by_col": int(by_col), "offset": 0, "lane0": 0,
+             "lanes": lanes, "suffix": ""}]
+
+
 def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
     """The buffers kept in block RAM (sample_buffer.sv): a pass's streamed values that one
     other pass, grouped alike (same K and length), reads only a group at a time at a stage
@@ -580,6 +609,7 @@ def _top_context(plan: Plan, views: list[_PassView], rams: dict[str, dict[str, A
             "by_col": int(st.by_col), "term_width": term_width, "lanes": lanes,
             "acc_width": _acc_width(st.terms, term_width),
             "group_width": _clog2(math.ceil(span / st.k)),
+            "parts": store_parts(st.rows, st.cols, st.k, st.by_col, words),
         })
     status_words = ["{28'd0, status}", "compute_cycles"]
     status_beats = [[(j, status_words[b * words + j]) for j in range(words)
