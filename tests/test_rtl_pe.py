@@ -267,10 +267,13 @@ def test_pe_collective(fmt, m, k, length):
      # bank; beats of a seventh of a group, at the form's limit for 20, 27 and 34 lanes)
      (6, 10, 2, 0, 1, 4), (6, 10, 2, 0, 3, 4), (4, 9, 3, 0, 4, 7), (5, 12, 3, 0, 5, 3),
      (6, 17, 2, 0, 5, 2), (4, 19, 1, 0, 2, 2), (5, 40, 2, 0, 3, 5),
-     # ... one word a beat past 16 lanes: the chain read-out (a partial last group, a
+     # ... one word a beat: the chain read-out (a partial last group, a
      # store that starts beat 0, three groups, a far offset)
      (6, 10, 2, 0, 1, 0), (7, 9, 2, 0, 1, 3), (5, 17, 1, 0, 1, 1), (9, 20, 3, 0, 1, 2),
      (3, 24, 1, 0, 1, 0), (4, 40, 1, 0, 1, 150),
+     # ... and up to 16 lanes (the chain's shortest row is 4 lanes; 3 keep the look-ahead)
+     (12, 1, 4, 0, 1, 5), (13, 1, 6, 0, 1, 3), (7, 2, 2, 0, 1, 1), (9, 5, 1, 0, 1, 0),
+     (108, 1, 6, 0, 1, 2592),
      # beats wider than a quarter of a group (a seventh past 16 lanes): the FIFO form
      (7, 3, 2, 0, 4, 6), (8, 2, 3, 0, 5, 9), (4, 3, 2, 0, 2, 0), (5, 12, 3, 0, 8, 3),
      (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 6, 3)],
