@@ -15,7 +15,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from arm import dynamics as dyn_mod
 from arm import observation
+from arm.dynamics import Dynamics, DynamicsRanges
 from arm.model import ModelIndex, load_model
 from arm.reward import (
     COS_UPRIGHT,
@@ -94,6 +96,12 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
             (``None``: the distribution's).
         weights: reward weights and thresholds.
         width, height: rendered image size in pixels.
+        dynamics: the arm's dynamics (``arm.dynamics``): ``None`` or ``"nominal"`` (the model
+            as it is; default), ``"randomized"`` (a new arm each episode, drawn from the
+            default :class:`arm.dynamics.DynamicsRanges` after the start state, so the same
+            seed gives the same starts), ``"real-proxy"`` (the held-out arm), or a
+            :class:`arm.dynamics.Dynamics` / :class:`arm.dynamics.DynamicsRanges`. The arm of
+            the current episode is ``self.arm``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -110,8 +118,10 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         width: int = 480,
         height: int = 360,
         distribution: str | StartDistribution = DEFAULT_DISTRIBUTION,
+        dynamics: str | Dynamics | DynamicsRanges | None = None,
     ) -> None:
         self.task = get_task(task)
+        self.dynamics = dyn_mod.resolve(dynamics)
         dist = get_distribution(distribution)
         if pose_noise is None:
             pose_noise = dist.joint_half_width
@@ -134,6 +144,9 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         self.model = load_model()
         self.data = mujoco.MjData(self.model)
         self.index = ModelIndex.from_model(self.model)
+        self._nominal = dyn_mod.NominalModel.of(self.model)
+        self.arm: Dynamics = dyn_mod.NOMINAL
+        self._pending: list[np.ndarray] = []   # commands not yet executed (latency)
         substeps = 1.0 / (control_hz * self.model.opt.timestep)
         if control_hz <= 0 or abs(substeps - round(substeps)) > 1e-9:
             raise ValueError(
@@ -173,9 +186,19 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         q0 = HOME_POSE + self.np_random.uniform(-self.pose_noise, self.pose_noise, 4)
         d.qpos[ix.qpos_arm] = q0
         xy, self._target = draw_start(self.task, self.distribution, self.np_random)
-        self._start = xy
         m.site_pos[ix.site_target, :2] = self._target
         yaw = self.np_random.uniform(-math.pi, math.pi)
+        # the episode's arm: drawn after the start state (nothing is drawn for a fixed arm)
+        if isinstance(self.dynamics, DynamicsRanges):
+            self.arm = self.dynamics.sample(self.np_random)
+        else:
+            self.arm = self.dynamics
+        if self.arm.start_noise > 0:
+            s = self.arm.start_noise
+            xy = xy + self.np_random.uniform(-s, s, 2)
+        dyn_mod.apply(m, self._nominal, ix, self.arm)
+        self._pending = []
+        self._start = xy
         c = ix.qpos_cylinder
         d.qpos[c : c + 3] = (xy[0], xy[1], ix.cylinder_half_height)
         d.qpos[c + 3 : c + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -194,9 +217,19 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = validate_action(action)
-        d, ix = self.data, self.index
-        d.ctrl[ix.ctrl_arm] = a[:MAGNET_ACTION] * ix.max_rate
-        d.ctrl[ix.ctrl_magnet] = 1.0 if a[MAGNET_ACTION] > 0.0 else 0.0
+        d, ix, arm = self.data, self.index, self.arm
+        run = a
+        if arm.latency:
+            # the command executed now is the one of `latency` steps ago (none yet: hold still,
+            # magnet off)
+            self._pending.append(a)
+            run = (self._pending.pop(0) if len(self._pending) > arm.latency
+                   else np.zeros(ACTION_SIZE))
+        rates = run[:MAGNET_ACTION]
+        if arm.deadband > 0:
+            rates = np.where(np.abs(rates) < arm.deadband, 0.0, rates)
+        d.ctrl[ix.ctrl_arm] = rates * (ix.max_rate * arm.rate_limit)
+        d.ctrl[ix.ctrl_magnet] = 1.0 if run[MAGNET_ACTION] > 0.0 else 0.0
         mujoco.mj_step(self.model, d, nstep=self.substeps)
         self._steps += 1
         obs, terms = self._measure()
@@ -288,14 +321,23 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         terms = compute_reward(self._inputs, w)
         buf = self._obs_buffer
-        buf[_S_QPOS] = d.qpos[ix.qpos_arm]
+        q = d.qpos[ix.qpos_arm]
+        seen = cyl   # the cylinder as the sensors see it
+        arm = self.arm
+        if not arm.is_nominal:
+            if arm.obs_noise > 0:
+                q = q + self.np_random.normal(0.0, arm.obs_noise, 4)
+                seen = cyl + self.np_random.normal(0.0, arm.obs_noise, 3)
+            if arm.joint_bits:
+                q = dyn_mod.quantise_joints(q, ix.joint_range, arm.joint_bits)
+        buf[_S_QPOS] = q
         buf[_S_QVEL] = d.qvel[ix.qvel_arm]
         buf[_S_MAG] = 1.0 if magnet_on else -1.0
         buf[_S_FACE] = face
-        buf[_S_CYL] = cyl
+        buf[_S_CYL] = seen
         buf[_S_TGT] = self._target
-        buf[_S_GAP] = gap
-        buf[_S_TGT_CYL] = self._target - cyl[:2]
+        buf[_S_GAP] = (top - cyl) + seen - face if seen is not cyl else gap
+        buf[_S_TGT_CYL] = self._target - seen[:2]
         buf[_S_CARRIED] = 1.0 if self._carried else -1.0
         return observation.scale(buf), terms
 

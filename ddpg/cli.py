@@ -19,12 +19,13 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+from arm.dynamics import DYNAMICS_NAMES
 from arm.tasks import DISTRIBUTION_NAMES, TASK_NAMES
 from generator.contract.errors import CliParser, ConfigError, positive_int, run_cli, seed_int
 from generator.contract.files import atomic_write_text, check_outputs, check_writable
 
 from .backends import BACKEND_NAMES
-from .train import LOCK, META, METRICS, STATE, TrainConfig, Trainer
+from .train import LOCK, META, METRICS, STATE, TRAIN_DYNAMICS, TrainConfig, Trainer
 
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 
@@ -93,7 +94,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                                          for name in (META, METRICS, STATE, LOCK, EVALUATION)])
     # everything is evaluated before anything is written
     summaries = [evaluate_run(d, validation_starts=args.validation, test_starts=args.test,
-                              write=False) for d in args.run_dirs]
+                              write=False, dynamics=args.dynamics) for d in args.run_dirs]
     text = table(summaries)
     print(text, end="")
     if args.out:
@@ -230,6 +231,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--distribution", choices=DISTRIBUTION_NAMES,
                    help="where episodes start and end (default wide; paper: the paper's "
                         "exact tasks; docs/arm.md)")
+    p.add_argument("--dynamics", choices=TRAIN_DYNAMICS,
+                   help="the arm trained on: nominal (default) or randomized, a new arm drawn "
+                        "each episode (docs/sim-to-real.md)")
+    p.add_argument("--randomize", dest="dynamics", action="store_const", const="randomized",
+                   help="the same as --dynamics randomized")
     p.add_argument("--backend", choices=BACKEND_NAMES)
     p.add_argument("--episodes", type=positive_int,
                    help="train until this many episodes are done (default 2000); a resumed "
@@ -252,6 +258,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="validation starts per checkpoint, which choose it (default 20)")
     p.add_argument("--test", type=positive_int, default=50,
                    help="test starts per checkpoint, which report it (default 50, at least 50)")
+    p.add_argument("--dynamics", choices=DYNAMICS_NAMES,
+                   help="the arm the test starts run on (default: the one the run trained on; "
+                        "the validation starts always do): nominal, randomized or the held-out "
+                        "real-proxy; a test on another arm is written to "
+                        "evaluation-DYNAMICS.json")
     p.add_argument("--out", help="also write the table to this markdown file")
     p.set_defaults(run=_cmd_evaluate)
 

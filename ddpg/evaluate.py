@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arm.dynamics import DYNAMICS_NAMES
 from arm.tasks import DISTRIBUTION_NAMES, TASK_NAMES
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_write_text
@@ -83,13 +84,15 @@ class Score:
 
 
 def score_policy(task: str, distribution: str, act: Policy, seeds: Sequence[int],
-                 goal_conditioned: bool = False) -> Score:
+                 goal_conditioned: bool = False, dynamics: str = "nominal") -> Score:
     """Run ``act(obs) -> action`` once from each seeded start of ``task`` (of its
-    goal-conditioned variant, whose observations are dicts, with ``goal_conditioned``)."""
+    goal-conditioned variant, whose observations are dicts, with ``goal_conditioned``) on
+    the arm ``dynamics`` names (arm.dynamics)."""
     if not seeds:
         raise ConfigError("a policy needs at least one start to be scored on")
     env = make_env(task, distribution=distribution,
-                   **({"goal_conditioned": True} if goal_conditioned else {}))
+                   **({"goal_conditioned": True} if goal_conditioned else {}),
+                   **({} if dynamics == "nominal" else {"dynamics": dynamics}))
     wins, returns = 0, []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
@@ -159,20 +162,37 @@ def _run_config(run: Path) -> dict:
     return {**cfg, "distribution": distribution}
 
 
+def evaluation_name(summary: dict) -> str:
+    """``evaluation.json``, or ``evaluation-DYNAMICS.json`` for a test on an arm other
+    than the one the run trained on."""
+    trained = summary.get("dynamics", "nominal")
+    tested = summary.get("test_dynamics", trained)
+    return EVALUATION if tested == trained else f"evaluation-{tested}.json"
+
+
 def write_evaluation(run_dir: str | Path, summary: dict) -> Path:
-    """``evaluation.json`` of a run, written atomically."""
-    return atomic_write_text(Path(run_dir) / EVALUATION, json.dumps(summary, indent=2) + "\n")
+    """The run's evaluation file (:func:`evaluation_name`), written atomically."""
+    return atomic_write_text(Path(run_dir) / evaluation_name(summary),
+                             json.dumps(summary, indent=2) + "\n")
 
 
 def evaluate_run(run_dir: str | Path, validation_starts: int = VALIDATION_STARTS,
-                 test_starts: int = TEST_STARTS, write: bool = True) -> dict:
+                 test_starts: int = TEST_STARTS, write: bool = True,
+                 dynamics: str | None = None) -> dict:
     """Every checkpoint of a run on the validation and the test set; the protocol's summary
-    (with ``write``, also the run's ``evaluation.json``). Every checkpoint is loaded and
-    checked before any is evaluated."""
+    (with ``write``, also the run's evaluation file). The validation starts (which choose
+    the checkpoint) run on the arm the run trained on; the test starts on ``dynamics``
+    (arm.dynamics: ``nominal``, ``randomized`` or the held-out ``real-proxy``; default the
+    training arm). Every checkpoint is loaded and checked before any is evaluated."""
+    if dynamics is not None and dynamics not in DYNAMICS_NAMES:
+        raise ConfigError(f"unknown dynamics {dynamics!r}; choose one of: "
+                          f"{', '.join(DYNAMICS_NAMES)}")
     run = Path(run_dir)
     val_seeds = seed_set("validation", validation_starts)
     tst_seeds = seed_set("test", test_starts)
     cfg = _run_config(run)
+    trained = cfg.get("dynamics", "nominal")
+    tested = dynamics or trained
     paths = run_checkpoints(run)
     if not paths:
         raise ConfigError(f"{run} has no checkpoints yet (checkpoints/epNNNNN.npz)")
@@ -189,8 +209,10 @@ def evaluate_run(run_dir: str | Path, validation_starts: int = VALIDATION_STARTS
             act = policy_for(cfg["backend"], ckpt.spec, ckpt.actor)
             results.append(CheckpointResult(
                 ckpt.episode,
-                score_policy(cfg["task"], cfg["distribution"], act, val_seeds),
-                score_policy(cfg["task"], cfg["distribution"], act, tst_seeds)))
+                score_policy(cfg["task"], cfg["distribution"], act, val_seeds,
+                             dynamics=trained),
+                score_policy(cfg["task"], cfg["distribution"], act, tst_seeds,
+                             dynamics=tested)))
         environment = environment_record()
     chosen = choose_checkpoint(results)
     final = max(results, key=lambda r: r.episode)
@@ -198,6 +220,7 @@ def evaluate_run(run_dir: str | Path, validation_starts: int = VALIDATION_STARTS
     best = max(r.validation.success_rate for r in results)
     summary = {
         "run": run.name, "task": cfg["task"], "distribution": cfg["distribution"],
+        "dynamics": trained, "test_dynamics": tested,
         "backend": cfg["backend"], "seed": cfg["seed"],
         "solved": chosen.test.success_rate >= SOLVED_RATE,
         "chosen_checkpoint": chosen.episode,
@@ -224,6 +247,15 @@ def evaluate_run(run_dir: str | Path, validation_starts: int = VALIDATION_STARTS
     return summary
 
 
+def _where(s: dict) -> str:
+    """The start distribution, and the arms trained and tested on when not both nominal."""
+    trained = s.get("dynamics", "nominal")
+    tested = s.get("test_dynamics", trained)
+    if trained == tested == "nominal":
+        return s["distribution"]
+    return f"{s['distribution']}; trained {trained}, tested {tested}"
+
+
 def _pct(x: float | None) -> str:
     return "-" if x is None else f"{x:.0%}"
 
@@ -241,7 +273,7 @@ def table(summaries: list[dict]) -> str:
             f"{s['stability']:.0%} ({s['stability_holding']}/{s['stability_after']})"
         wall = "-" if s["wall_s_to_chosen"] is None else f"{s['wall_s_to_chosen']:.0f}"
         lines.append(
-            f"| {s['run']} | {s['task']} | {s['distribution']} | {s['backend']} | {s['seed']} "
+            f"| {s['run']} | {s['task']} | {_where(s)} | {s['backend']} | {s['seed']} "
             f"| {'yes' if s['solved'] else 'no'} | ep {s['chosen_checkpoint']} "
             f"({_pct(s['chosen_validation_success'])}) | {_pct(s['chosen_test_success'])} "
             f"| {_pct(s['final_test_success'])} | {stab} | {wall} "

@@ -27,7 +27,7 @@ from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_write_text
 
 from .evaluate import EVALUATION, TEST_STARTS, VALIDATION_STARTS, evaluate_run
-from .train import META, TrainConfig, Trainer
+from .train import META, TrainConfig, Trainer, saved_config
 
 SWEEP = "sweep.json"  # the grid and its runs, in the sweep directory
 STATUS = "status.json"  # each run's outcome as the last sweep saw it
@@ -132,7 +132,7 @@ def finished(run: Run, sweep_dir: Path, grid: Grid) -> bool:
     except (OSError, UnicodeDecodeError, ValueError):
         return False
     try:
-        return (meta["config"] == asdict(run.config)
+        return (saved_config(meta["config"]) == asdict(run.config)
                 and meta["result"]["episodes"] == run.config.episodes
                 and evaluation["episodes_trained"] == run.config.episodes
                 and evaluation["validation_seeds"][1] - evaluation["validation_seeds"][0]

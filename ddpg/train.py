@@ -39,6 +39,7 @@ import numpy as np
 import arm
 from arm.curriculum import PREFIX_OPTION, PrefixCurriculum, ScriptedPrefix
 from arm.demonstrations import scripted_transitions
+from arm.dynamics import DYNAMICS_NAMES
 from arm.env import ACTION_SIZE
 from arm.scripted import ScriptedController
 from arm.tasks import DEFAULT_DISTRIBUTION, DISTRIBUTION_NAMES, TASK_NAMES, get_task
@@ -102,6 +103,7 @@ class TrainConfig:
     seed: int = 0
     design: str = "configs/paper.toml"
     distribution: str = DEFAULT_DISTRIBUTION  # where episodes start and end (arm.tasks)
+    dynamics: str = "nominal"  # the arm: nominal, or randomized each episode (arm.dynamics)
     warmup_steps: int = 1000  # uniform random actions before learning starts
     demo_episodes: int = 50  # scripted-controller episodes put in the replay buffer first
     binary_magnet: bool = True  # store the magnet command as executed, -1 or +1
@@ -138,6 +140,11 @@ class TrainConfig:
         if self.distribution not in DISTRIBUTION_NAMES:
             raise ConfigError(f"unknown distribution {self.distribution!r}; choose one of: "
                               f"{', '.join(DISTRIBUTION_NAMES)}")
+        if self.dynamics not in TRAIN_DYNAMICS:
+            held = (" (the real-proxy arm is held out: no training run sees it)"
+                    if self.dynamics in DYNAMICS_NAMES else "")
+            raise ConfigError(f"unknown training dynamics {self.dynamics!r}{held}; choose one "
+                              f"of: {', '.join(TRAIN_DYNAMICS)}")
         check_backend(self.backend)
         if not isinstance(self.design, str) or not self.design:
             raise ConfigError(f"'design' must be a config file path, got {self.design!r}")
@@ -164,6 +171,17 @@ class TrainConfig:
 def episode_seed(seed: int, episode: int) -> int:
     """The environment seed of one episode: independent of how the run was interrupted."""
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
+#: Settings added after runs were first recorded, with the value those runs had.
+ADDED_SETTINGS: dict[str, Any] = {"dynamics": "nominal"}
+#: The dynamics a run may train on (arm.dynamics; the real-proxy arm is only evaluated on).
+TRAIN_DYNAMICS = ("nominal", "randomized")
+
+
+def saved_config(config: dict[str, Any]) -> dict[str, Any]:
+    """A run's recorded settings, with those it predates at the value it had."""
+    return {**ADDED_SETTINGS, **config}
 
 
 def make_env(task: str, **kwargs: Any) -> gym.Env:
@@ -205,7 +223,8 @@ class Trainer:
         self._scripted = ScriptedController()
         # The plain env makes the demonstrations; the wrapped one runs the training episodes,
         # each with the scripted prefix guide_steps() draws (both use the one controller).
-        self.base_env = make_env(cfg.task, distribution=cfg.distribution)
+        arm_kwargs = {} if cfg.dynamics == "nominal" else {"dynamics": cfg.dynamics}
+        self.base_env = make_env(cfg.task, distribution=cfg.distribution, **arm_kwargs)
         self.env = ScriptedPrefix(self.base_env, controller=self._scripted)
         self.curriculum = cfg.curriculum()
         obs_size = self.env.observation_space.shape[0]
@@ -257,7 +276,7 @@ class Trainer:
         old = None
         if meta_path.exists():
             old = self._read_meta(meta_path)
-            same = {k: v for k, v in old["config"].items() if k != "episodes"}
+            same = {k: v for k, v in saved_config(old["config"]).items() if k != "episodes"}
             new = {k: v for k, v in asdict(self.cfg).items() if k != "episodes"}
             if same != new or old["design_toml"] != self.design_text:
                 diff = sorted(k for k in set(new) | set(same) if same.get(k) != new.get(k))

@@ -20,6 +20,7 @@ from ddpg.evaluate import (
     stability,
 )
 from ddpg.train import TrainConfig, Trainer, episode_seed
+from generator.contract.errors import ConfigError
 
 TINY = TrainConfig(task="A", episodes=5, warmup_steps=60, demo_episodes=1,
                    checkpoint_every=2, design=str(ROOT / "configs" / "arm_small.toml"))
@@ -126,3 +127,33 @@ def test_a_run_from_before_the_distributions_is_evaluated_on_the_paper_tasks(tin
     (run / "train.json").write_text(json.dumps(meta))
     s = evaluate_run(run, validation_starts=1, test_starts=1, write=False)
     assert s["distribution"] == "paper"
+
+
+def test_a_test_on_the_real_proxy_arm_keeps_the_choice_on_the_training_arm(tiny_run, tmp_path,
+                                                                          capsys):
+    """--dynamics real-proxy: the validation starts (which choose the checkpoint) still run on
+    the arm the run trained on, the test starts on the held-out arm, and the summary goes to
+    evaluation-real-proxy.json beside the run's own evaluation."""
+    nominal = evaluate_run(tiny_run, validation_starts=3, test_starts=4, write=False)
+    proxy = evaluate_run(tiny_run, validation_starts=3, test_starts=4, write=False,
+                         dynamics="real-proxy")
+    assert proxy["dynamics"] == "nominal" and proxy["test_dynamics"] == "real-proxy"
+    assert [c["validation"] for c in proxy["checkpoints"]] == \
+        [c["validation"] for c in nominal["checkpoints"]]
+    assert proxy["chosen_checkpoint"] == nominal["chosen_checkpoint"]
+    assert [c["test"]["mean_return"] for c in proxy["checkpoints"]] != \
+        [c["test"]["mean_return"] for c in nominal["checkpoints"]]
+    run = tmp_path / "p"
+    shutil.copytree(tiny_run, run)
+    for name in ("ep00002.npz", "ep00004.npz"):
+        (run / "checkpoints" / name).unlink()
+    before = (run / "evaluation.json").read_text() if (run / "evaluation.json").exists() else None
+    assert ddpg.cli.main(["evaluate", str(run), "--validation", "2",
+                          "--dynamics", "real-proxy"]) == 0
+    assert "trained nominal, tested real-proxy" in capsys.readouterr().out
+    saved = json.loads((run / "evaluation-real-proxy.json").read_text())
+    assert saved["test_dynamics"] == "real-proxy"
+    after = (run / "evaluation.json").read_text() if (run / "evaluation.json").exists() else None
+    assert after == before
+    with pytest.raises(ConfigError, match="unknown dynamics"):
+        evaluate_run(tiny_run, dynamics="moon", write=False)
