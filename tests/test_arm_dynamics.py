@@ -3,11 +3,14 @@ reproducible from the episode seed, and doing to the model what docs/sim-to-real
 
 from __future__ import annotations
 
+import json
 from dataclasses import fields
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
+import ddpg.cli
 from arm.dynamics import (
     NOMINAL,
     REAL_PROXY,
@@ -16,7 +19,7 @@ from arm.dynamics import (
     quantise_joints,
 )
 from arm.env import ArmRelocateEnv
-from ddpg.train import TrainConfig
+from ddpg.train import META, TrainConfig, Trainer
 from generator.contract.errors import ConfigError
 
 
@@ -150,12 +153,6 @@ def test_bad_names_and_ranges_are_clear_errors():
 def test_train_randomize_trains_on_a_new_arm_each_episode(tmp_path):
     """``python -m ddpg train --randomize`` records dynamics "randomized", its environment
     draws an arm per episode, and the same seed trains the same parameters."""
-    import json
-
-    import ddpg.cli
-    from conftest import ROOT
-    from ddpg.train import META, Trainer
-
     argv = ["train", "--task", "A", "--episodes", "3", "--quiet", "--randomize",
             "--design", str(ROOT / "configs" / "arm_small.toml"),
             "--set", "warmup_steps=40", "--set", "demo_episodes=1"]
