@@ -271,7 +271,8 @@ def test_pe_collective(fmt, m, k, length):
      # store that starts beat 0, three groups, a far offset)
      (6, 10, 2, 0, 1, 0), (7, 9, 2, 0, 1, 3), (5, 17, 1, 0, 1, 1), (9, 20, 3, 0, 1, 2),
      (3, 24, 1, 0, 1, 0), (4, 40, 1, 0, 1, 150),
-     # ... and up to 16 lanes (the chain's shortest row is 4 lanes; 3 keep the look-ahead)
+     # ... and up to 16 lanes (the chain's shortest row is 5 lanes; 4 and 3 keep the
+     # look-ahead)
      (12, 1, 4, 0, 1, 5), (13, 1, 6, 0, 1, 3), (7, 2, 2, 0, 1, 1), (9, 5, 1, 0, 1, 0),
      (108, 1, 6, 0, 1, 2592),
      # beats wider than a quarter of a group (a seventh past 16 lanes): the FIFO form
@@ -279,9 +280,10 @@ def test_pe_collective(fmt, m, k, length):
      (4, 9, 3, 0, 5, 7), (5, 12, 3, 0, 6, 3)],
 )
 def test_grad_store(rows, cols, k, by_col, words, offset):
-    """Two jobs: the first one's read-out is cut short after half its beats (as by a
+    """Three jobs: the first one's read-out is cut short after half its beats (as by a
     reset), the second is read in full, each beat held for 0-2 cycles before rd_next
-    (often back to back); a reset comes between them, an update announced just before it.
+    (often back to back), then a third read in full with every beat taken back to back (as
+    the top does); a reset comes between the first two, an update announced just before it.
     Groups arrive in order with random gaps, each announced two cycles before
     (upd_ahead_*), and some gaps announce an update that does not come (as a reset
     cancels one); the read-out starts on the third cycle after the last
@@ -304,7 +306,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     cycles: list[dict[str, int]] = [idle | {"rst": 1}] * 2   # the reset after power-up
     checks: list[tuple[int, list[int]]] = []   # (cycle, expected rd_out words)
 
-    def job(read_beats: int) -> None:
+    def job(read_beats: int, back_to_back: bool = False) -> None:
         acc = np.zeros((rows, cols), dtype=np.int64)
         for sample in range(batch):
             for g in range(groups):
@@ -342,8 +344,9 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
                     for j in range(words)]
             beat = idle | {"rd_rewind": 0}
             # held for 0-2 cycles (beat 0 for 1-2): often taken in the cycle after the
-            # beat before, as the top takes beats back to back
-            for _ in range(int(rng.integers(0 if b else 1, 3))):
+            # beat before; with back_to_back always, as the top takes them from a ready sink
+            hold = (0 if b else 1) if back_to_back else int(rng.integers(0 if b else 1, 3))
+            for _ in range(hold):
                 checks.append((len(cycles), want))
                 cycles.append(beat)
             checks.append((len(cycles) - 1, want))   # rd_out in the cycle that takes it
@@ -356,6 +359,7 @@ def test_grad_store(rows, cols, k, by_col, words, offset):
     cycles.append(idle | {"rst": 1})
     cycles.append(idle)
     job(beats)
+    job(beats, back_to_back=True)
     # every update announced two cycles before (a cycle may also announce one that does
     # not come, above)
     for i in range(2, len(cycles)):

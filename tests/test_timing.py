@@ -269,8 +269,9 @@ def test_makefile_has_a_timing_target():
 @pytest.mark.yosys
 def test_estimate_counts_a_ram_store_s_registers_not_its_write_temporaries(tmp_path):
     """The flip-flops the fit estimate counts for a RAM-form gradient store are its
-    registers (the update's terms, the two row reads, a few counters), not the memory-write
-    temporaries Yosys's proc leaves dangling (four rows' worth more before opt_clean)."""
+    registers (the update's terms, the two row reads, the chain read-out's words and the
+    next row's first three, a few counters), not the memory-write temporaries Yosys's proc
+    leaves dangling (four rows' worth more before opt_clean)."""
     spec = make_spec(numeric_int_bits=4, numeric_frac_bits=12)
     generate(spec, tmp_path / "d", "verilog")
     flow = timing._Flow(tmp_path / "d", timing.check_target("ecp5"), 300, "heap", print, None)
@@ -282,7 +283,8 @@ def test_estimate_counts_a_ram_store_s_registers_not_its_write_temporaries(tmp_p
     (store,) = [m for m in mods.values() if m.hdlname == "grad_store"]
     lanes = k * cols
     row = lanes * (acc + 1)  # a memory row: each lane's word and its in-range flag
-    registers = lanes * term + 2 * row  # the update's terms, the two rows read
+    chain = (lanes + 3) * (16 + 2)  # the chain's words and nr_q, narrowed to W + 2 bits
+    registers = lanes * term + 2 * row + chain  # the update's terms, the two rows read
     assert registers <= store.ff <= registers + 200
 
 
