@@ -197,6 +197,12 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
             s = self.arm.start_noise
             xy = xy + self.np_random.uniform(-s, s, 2)
         dyn_mod.apply(m, self._nominal, ix, self.arm)
+        if not self.arm.is_nominal:
+            # the model's derived constants (subtree masses, inverse weights) follow the new
+            # masses; mj_setConst uses the data as scratch, so the start pose is set again
+            mujoco.mj_setConst(m, d)
+            mujoco.mj_resetData(m, d)
+            d.qpos[ix.qpos_arm] = q0
         self._pending = []
         self._start = xy
         c = ix.qpos_cylinder

@@ -169,3 +169,20 @@ def test_train_randomize_trains_on_a_new_arm_each_episode(tmp_path):
     first = env.arm
     env.reset(seed=2)
     assert first != env.arm and not first.is_nominal
+
+
+def test_the_model_s_derived_constants_follow_the_new_masses():
+    """A heavier cylinder without mj_setConst left the solver's inverse weights at the
+    nominal masses, and the trained policies' episodes on the real-proxy arm went unstable
+    (MuJoCo's NaN warnings); the subtree masses and inverse weights must follow."""
+    nominal, heavy = ArmRelocateEnv("A"), ArmRelocateEnv("A", dynamics=Dynamics(cylinder_mass=1.5))
+    nominal.reset(seed=0)
+    heavy.reset(seed=0)
+    cyl = heavy.index.body_cylinder
+    assert heavy.model.body_subtreemass[cyl] == pytest.approx(
+        1.5 * nominal.model.body_subtreemass[cyl])
+    assert heavy.model.body_invweight0[cyl, 0] < nominal.model.body_invweight0[cyl, 0]
+    # the start pose survives the recomputation: the same joints as the nominal arm's draw
+    # up to the servos' settling (the heavy arm's servos hold the same set-points)
+    np.testing.assert_array_equal(heavy.data.act[heavy.index.act_arm],
+                                  nominal.data.act[nominal.index.act_arm])
