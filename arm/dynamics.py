@@ -22,6 +22,9 @@ import numpy as np
 
 from arm.model import ModelIndex
 
+#: The fields of :class:`Dynamics` that are whole numbers (the others are reals).
+WHOLE_FIELDS = ("latency", "joint_bits")
+
 
 @dataclass(frozen=True)
 class Dynamics:
@@ -61,7 +64,7 @@ class Dynamics:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("latency", "joint_bits"):
+            if f.name in WHOLE_FIELDS:
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                     raise ValueError(f"dynamics {f.name} must be a whole number >= 0, "
                                      f"got {value!r}")
@@ -122,7 +125,7 @@ class DynamicsRanges:
         values = {}
         for f in fields(self):
             lo, hi = getattr(self, f.name)
-            if f.name in ("latency", "joint_bits"):
+            if f.name in WHOLE_FIELDS:
                 values[f.name] = int(rng.integers(lo, hi + 1))
             else:
                 values[f.name] = float(rng.uniform(lo, hi))

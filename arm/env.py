@@ -327,22 +327,21 @@ class ArmRelocateEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         terms = compute_reward(self._inputs, w)
         buf = self._obs_buffer
-        q = d.qpos[ix.qpos_arm]
-        seen = cyl   # the cylinder as the sensors see it
-        arm = self.arm
-        if not arm.is_nominal:
-            if arm.obs_noise > 0:
-                q = q + self.np_random.normal(0.0, arm.obs_noise, 4)
-                seen = cyl + self.np_random.normal(0.0, arm.obs_noise, 3)
-            if arm.joint_bits:
-                q = dyn_mod.quantise_joints(q, ix.joint_range, arm.joint_bits)
+        # what the sensors see: the joints and the cylinder (and so its gap to the magnet)
+        q, seen, seen_gap, arm = d.qpos[ix.qpos_arm], cyl, gap, self.arm
+        if arm.obs_noise > 0:
+            q = q + self.np_random.normal(0.0, arm.obs_noise, 4)
+            err = self.np_random.normal(0.0, arm.obs_noise, 3)
+            seen, seen_gap = cyl + err, gap + err
+        if arm.joint_bits:
+            q = dyn_mod.quantise_joints(q, ix.joint_range, arm.joint_bits)
         buf[_S_QPOS] = q
         buf[_S_QVEL] = d.qvel[ix.qvel_arm]
         buf[_S_MAG] = 1.0 if magnet_on else -1.0
         buf[_S_FACE] = face
         buf[_S_CYL] = seen
         buf[_S_TGT] = self._target
-        buf[_S_GAP] = (top - cyl) + seen - face if seen is not cyl else gap
+        buf[_S_GAP] = seen_gap
         buf[_S_TGT_CYL] = self._target - seen[:2]
         buf[_S_CARRIED] = 1.0 if self._carried else -1.0
         return observation.scale(buf), terms

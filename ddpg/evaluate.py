@@ -37,7 +37,7 @@ from .backends import BACKENDS
 from .checkpoint import load_checkpoint, run_checkpoints
 from .policy import policy_for
 from .provenance import environment_record, single_threaded
-from .train import META, make_env, read_metrics
+from .train import META, TRAIN_DYNAMICS, make_env, read_metrics, saved_config
 
 EVALUATION = "evaluation.json"  # written into each evaluated run directory
 SOLVED_RATE = 0.8
@@ -92,7 +92,7 @@ def score_policy(task: str, distribution: str, act: Policy, seeds: Sequence[int]
         raise ConfigError("a policy needs at least one start to be scored on")
     env = make_env(task, distribution=distribution,
                    **({"goal_conditioned": True} if goal_conditioned else {}),
-                   **({} if dynamics == "nominal" else {"dynamics": dynamics}))
+                   dynamics=dynamics)
     wins, returns = 0, []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
@@ -155,19 +155,20 @@ def _run_config(run: Path) -> dict:
     except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError,
             AttributeError) as err:
         raise ConfigError(f"{meta_path} is damaged ({type(err).__name__}: {err})") from None
+    cfg = {**saved_config(cfg), "distribution": distribution}
     if task not in TASK_NAMES or backend not in BACKENDS or not isinstance(seed, int) or \
-            distribution not in DISTRIBUTION_NAMES:
+            distribution not in DISTRIBUTION_NAMES or cfg["dynamics"] not in TRAIN_DYNAMICS:
         raise ConfigError(f"{meta_path} is damaged (task {task!r}, backend {backend!r}, seed "
-                          f"{seed!r}, distribution {distribution!r})")
-    return {**cfg, "distribution": distribution}
+                          f"{seed!r}, distribution {distribution!r}, dynamics "
+                          f"{cfg['dynamics']!r})")
+    return cfg
 
 
 def evaluation_name(summary: dict) -> str:
     """``evaluation.json``, or ``evaluation-DYNAMICS.json`` for a test on an arm other
     than the one the run trained on."""
-    trained = summary.get("dynamics", "nominal")
-    tested = summary.get("test_dynamics", trained)
-    return EVALUATION if tested == trained else f"evaluation-{tested}.json"
+    tested = summary["test_dynamics"]
+    return EVALUATION if tested == summary["dynamics"] else f"evaluation-{tested}.json"
 
 
 def write_evaluation(run_dir: str | Path, summary: dict) -> Path:
@@ -191,7 +192,7 @@ def evaluate_run(run_dir: str | Path, validation_starts: int = VALIDATION_STARTS
     val_seeds = seed_set("validation", validation_starts)
     tst_seeds = seed_set("test", test_starts)
     cfg = _run_config(run)
-    trained = cfg.get("dynamics", "nominal")
+    trained = cfg["dynamics"]
     tested = dynamics or trained
     paths = run_checkpoints(run)
     if not paths:
@@ -249,8 +250,7 @@ def evaluate_run(run_dir: str | Path, validation_starts: int = VALIDATION_STARTS
 
 def _where(s: dict) -> str:
     """The start distribution, and the arms trained and tested on when not both nominal."""
-    trained = s.get("dynamics", "nominal")
-    tested = s.get("test_dynamics", trained)
+    trained, tested = s["dynamics"], s["test_dynamics"]
     if trained == tested == "nominal":
         return s["distribution"]
     return f"{s['distribution']}; trained {trained}, tested {tested}"

@@ -223,8 +223,8 @@ class Trainer:
         self._scripted = ScriptedController()
         # The plain env makes the demonstrations; the wrapped one runs the training episodes,
         # each with the scripted prefix guide_steps() draws (both use the one controller).
-        arm_kwargs = {} if cfg.dynamics == "nominal" else {"dynamics": cfg.dynamics}
-        self.base_env = make_env(cfg.task, distribution=cfg.distribution, **arm_kwargs)
+        self.base_env = make_env(cfg.task, distribution=cfg.distribution,
+                                 dynamics=cfg.dynamics)
         self.env = ScriptedPrefix(self.base_env, controller=self._scripted)
         self.curriculum = cfg.curriculum()
         obs_size = self.env.observation_space.shape[0]

@@ -410,10 +410,16 @@ STORE_AHEAD = 2  # a gradient store's update is announced this many stages befor
 RAM_AHEAD = 2  # a sample buffer's read latency: the read register and the output register
 
 
+def store_lanes(rows: int, cols: int, k: int, by_col: bool) -> int:
+    """A gradient store's update terms a group: K columns of every row, or K whole rows
+    (``grad_store``'s LANES)."""
+    return rows * k if by_col else k * cols
+
+
 def ram_form(rows: int, cols: int, k: int, by_col: bool, words: int) -> bool:
     """Whether ``grad_store`` takes its RAM form for these parameters: its ``USE_RAM``
     (templates/verilog/grad_store.sv.j2), which this mirrors."""
-    lanes = rows * k if by_col else k * cols
+    lanes = store_lanes(rows, cols, k, by_col)
     span = cols if by_col else rows
     ahead = 5 if k * cols > 16 else 2
     return not by_col and span > k and (ahead + 2) * words <= lanes + 1
@@ -434,9 +440,8 @@ def store_parts(rows: int, cols: int, k: int, by_col: bool, words: int) -> list[
     if by_col and ram_form(cols, 1, k, False, words):
         return [{"rows": cols, "cols": 1, "by_col": 0, "offset": r * cols, "lane0": r * k,
                  "lanes": k, "suffix": f"_r{r}" if rows > 1 else ""} for r in range(rows)]
-    lanes = rows * k if by_col else k * cols
     return [{"rows": rows, "cols": cols, "by_col": int(by_col), "offset": 0, "lane0": 0,
-             "lanes": lanes, "suffix": ""}]
+             "lanes": store_lanes(rows, cols, k, by_col), "suffix": ""}]
 
 
 def ram_buffers(plan: Plan) -> dict[str, dict[str, Any]]:
@@ -603,7 +608,7 @@ def _top_context(plan: Plan, views: list[_PassView], rams: dict[str, dict[str, A
         outer = key is not None and key.is_weight
         term_width = pw if outer else n.width
         span = st.cols if st.by_col else st.rows
-        lanes = st.rows * st.k if st.by_col else st.k * st.cols
+        lanes = store_lanes(st.rows, st.cols, st.k, st.by_col)
         stores.append({
             "key": st.key, "prefix": prefix, "rows": st.rows, "cols": st.cols, "k": st.k,
             "by_col": int(st.by_col), "term_width": term_width, "lanes": lanes,
