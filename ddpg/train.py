@@ -81,6 +81,7 @@ _RANGES: dict[str, tuple[str, float, float, bool]] = {
     "actor_lr": ("float", 0.0, math.inf, False),
     "critic_lr": ("float", 0.0, math.inf, False),
     "max_grad_norm": ("float", 0.0, math.inf, False),
+    "reward_scale": ("float", 0.0, math.inf, False),
 }
 
 
@@ -121,6 +122,10 @@ class TrainConfig:
     actor_lr: float = AgentConfig.actor_lr
     critic_lr: float = AgentConfig.critic_lr
     max_grad_norm: float | None = 1.0  # each network's gradient norm, clipped (host Adam)
+    # the rewards the agent learns from, scaled (the critic's values scale with them: a
+    # narrow number format needs them inside its range, docs/precision.md); the returns
+    # and successes reported are the environment's
+    reward_scale: float = 1.0
 
     def curriculum(self) -> PrefixCurriculum:
         """The scripted-prefix curriculum of the ``guide_*`` settings."""
@@ -174,7 +179,7 @@ def episode_seed(seed: int, episode: int) -> int:
 
 
 #: Settings added after runs were first recorded, with the value those runs had.
-ADDED_SETTINGS: dict[str, Any] = {"dynamics": "nominal"}
+ADDED_SETTINGS: dict[str, Any] = {"dynamics": "nominal", "reward_scale": 1.0}
 #: The dynamics a run may train on (arm.dynamics; the real-proxy arm is only evaluated on).
 TRAIN_DYNAMICS = ("nominal", "randomized")
 
@@ -449,7 +454,8 @@ class Trainer:
             executed = info["executed_action"]
             if action is None:  # scripted: its magnet command is +-1, as executed
                 action = executed
-            self.buffer.add(obs, self.stored_action(action, executed), reward, obs2, terminated)
+            self.buffer.add(obs, self.stored_action(action, executed), reward * c.reward_scale,
+                            obs2, terminated)
             obs = obs2
             total += float(reward)
             self.steps += 1
@@ -481,8 +487,8 @@ class Trainer:
         gradients are unchanged, only what they are computed on)."""
         for t in scripted_transitions(self.base_env, self.demonstration_seeds(),
                                       self._scripted):
-            self.buffer.add(t.obs, self.stored_action(t.action, t.executed), t.reward,
-                            t.next_obs, t.terminated)
+            self.buffer.add(t.obs, self.stored_action(t.action, t.executed),
+                            t.reward * self.cfg.reward_scale, t.next_obs, t.terminated)
 
     def train(self, progress: bool = True) -> None:
         """Train (or resume) to ``cfg.episodes`` in the run directory, which is locked for the

@@ -19,6 +19,7 @@ from ddpg.nets import quantize_net
 from ddpg.state import load_state
 from ddpg.train import TrainConfig, Trainer, make_env, read_metrics
 from generator.contract import numerics as nx
+from generator.contract.errors import ConfigError
 from generator.contract.golden import actor_forward
 from generator.contract.spec import load_spec
 
@@ -88,8 +89,6 @@ def test_killed_run_resumes_to_the_same_parameters(tmp_path, monkeypatch):
 
 
 def test_run_dir_of_another_run_is_refused(tmp_path):
-    from generator.contract.errors import ConfigError
-
     Trainer(TrainConfig(**{**SHORT, "episodes": 1}), tmp_path / "r").train(progress=False)
     with pytest.raises(ConfigError, match="holds a different run .*seed"):
         Trainer(TrainConfig(**{**SHORT, "episodes": 1, "seed": 9}), tmp_path / "r").prepare()
@@ -172,3 +171,22 @@ def test_guided_prefixes_and_binary_magnet_in_the_buffer(tmp_path):
     magnet = trainer.buffer.a[: trainer.buffer.size, arm.MAGNET_ACTION]
     assert set(np.unique(magnet)) <= {-1.0, 1.0}
     assert Trainer(cfg, tmp_path / "h").guide_steps() == guided[0]  # episode 0, again
+
+
+def test_reward_scale_scales_what_the_agent_learns_from_and_nothing_else(tmp_path):
+    # inside the warm-up (no update yet) the two runs act alike, so their buffers hold the
+    # same transitions with the rewards scaled; the returns reported are the environment's
+    cfg = dict(task="A", episodes=3, warmup_steps=10_000, demo_episodes=1, checkpoint_every=3)
+    runs = {}
+    for scale in (1.0, 0.125):
+        t = Trainer(TrainConfig(**cfg, reward_scale=scale), tmp_path / f"s{scale}")
+        t.train(progress=False)
+        runs[scale] = (load_state(tmp_path / f"s{scale}" / "state.npz")["buffer"],
+                       [m["return"] for m in read_metrics(tmp_path / f"s{scale}")])
+    (full, ret_full), (scaled, ret_scaled) = runs[1.0], runs[0.125]
+    assert np.array_equal(full["s"], scaled["s"]) and np.array_equal(full["a"], scaled["a"])
+    assert np.any(full["r"] != 0)
+    assert np.array_equal(scaled["r"], full["r"] * 0.125)
+    assert ret_full == ret_scaled
+    with pytest.raises(ConfigError, match="reward_scale"):
+        TrainConfig(reward_scale=0.0).validate()
