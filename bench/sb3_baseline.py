@@ -145,6 +145,11 @@ def make_model(variant: str, task: str, distribution: str, seed: int) -> Any:
                                     np.asarray(t.executed, dtype=np.float32)[None],
                                     np.array([t.reward]), np.array([t.terminated]), [{}])
         plain.close()
+    # no log folder: SB3's default logger makes an empty SB3-<date> folder in the system's
+    # temporary directory at every learn()
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
     return model
 
 
@@ -201,6 +206,7 @@ def run(variant: str, task: str, seed: int, episodes: int, checkpoint_every: int
     chosen, final, stable = choose_checkpoint(results), results[-1], stability(results)
     summary = {
         "run": name, "task": task, "distribution": distribution, "backend": f"sb3-{variant}",
+        "dynamics": "nominal", "test_dynamics": "nominal",
         "seed": seed, "solved": chosen.test.success_rate >= SOLVED_RATE,
         "chosen_checkpoint": chosen.episode,
         "chosen_validation_success": chosen.validation.success_rate,

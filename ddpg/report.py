@@ -6,7 +6,8 @@ success of the validation-chosen checkpoint (mean, standard deviation, min-max),
 policy's test success, stability (median over the runs that reached >= 80% on the test set)
 and the median and interquartile range of the episodes and the wall-clock to the chosen
 checkpoint. One plot per task shows each agent's test success per checkpoint, the median
-over seeds with a band from the lowest to the highest.
+over seeds with a band from the lowest to the highest. When the runs' design configs span
+more than one number format, the report adds the precision section (:mod:`.precision`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_path, atomic_write_text
 
+from . import precision
 from .evaluate import EVALUATION
 from .train import META, TrainConfig
 
@@ -37,6 +39,7 @@ class Evaluated:
     agent: str  # the settings that differ from the defaults ("defaults" when none)
     seed: int
     summary: dict
+    design_toml: str = ""  # the design config's text the run recorded
 
 
 def _agent(config: dict) -> str:
@@ -57,10 +60,11 @@ def collect(sweep_dir: str | Path) -> list[Evaluated]:
     for d in sorted(p for p in root.iterdir() if (p / EVALUATION).is_file()):
         try:
             summary = json.loads((d / EVALUATION).read_text(encoding="utf-8"))
-            config = json.loads((d / META).read_text(encoding="utf-8"))["config"]
+            meta = json.loads((d / META).read_text(encoding="utf-8"))
+            config = meta["config"]
             out.append(Evaluated(d.name, config["task"], config["backend"],
                                  Path(config["design"]).stem, _agent(config),
-                                 int(config["seed"]), summary))
+                                 int(config["seed"]), summary, str(meta["design_toml"])))
         except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
             raise ConfigError(f"{d} is damaged ({type(err).__name__}: {err})") from None
     return out
@@ -152,10 +156,12 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None) -> tuple[
         raise ConfigError(f"{sweep_dir} holds no evaluated runs (RUN/{EVALUATION})")
     path = Path(out) if out else Path(sweep_dir) / REPORT
     plots = plot_curves(runs, path.parent)
+    designs = {r.design: r.design_toml for r in runs}
     text = (f"# Sweep {Path(sweep_dir).name}: {len(runs)} evaluated runs\n\n" + table(runs) +
             "\nSolved: the validation-chosen checkpoint reaches >= 80% on the test starts "
             "(docs/training.md, *Evaluation*). Stability: the share of checkpoints after the "
             "first >= 80% test success that stay >= 80%, over the runs that reached it.\n\n" +
-            "".join(f"![{p.stem}]({p.name})\n" for p in plots))
+            "".join(f"![{p.stem}]({p.name})\n" for p in plots) +
+            precision.section(runs, designs, path.parent))
     atomic_write_text(path, text)
     return path, text

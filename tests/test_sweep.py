@@ -103,7 +103,8 @@ def _fake_run(root: Path, name: str, task: str, seed: int, solved_at: list[float
     d = root / name
     d.mkdir(parents=True)
     config = {**asdict(TrainConfig()), "task": task, "seed": seed, **cfg}
-    (d / "train.json").write_text(json.dumps({"config": config}))
+    design_toml = (ROOT / config["design"]).read_text()
+    (d / "train.json").write_text(json.dumps({"config": config, "design_toml": design_toml}))
     tests = solved_at
     first = next((i for i, x in enumerate(tests) if x >= 0.8), None)
     after = tests[first + 1:] if first is not None else []
@@ -137,6 +138,35 @@ def test_the_report_aggregates_seeds_per_agent(tmp_path):
     assert (tmp_path / "curves-A.png").stat().st_size > 1000
     with pytest.raises(ConfigError, match="holds no evaluated runs"):
         write_report(tmp_path / "not-a-run")
+
+
+def test_a_sweep_over_number_formats_reports_the_hardware_beside_the_learning(tmp_path):
+    q32, q16 = "configs/precision/q8_24.toml", "configs/precision/q4_12.toml"
+    _fake_run(tmp_path, "A-fixed-q8_24-s0", "A", 0, [0.0, 0.9], 1, 10.0, design=q32)
+    _fake_run(tmp_path, "A-fixed-q8_24-s1", "A", 1, [0.9, 1.0], 1, 10.0, design=q32)
+    _fake_run(tmp_path, "A-fixed-q4_12-s0", "A", 0, [0.0, 0.5], 1, 10.0, design=q16)
+    _fake_run(tmp_path, "A-fixed-q4_12-s1", "A", 1, [0.0, 0.1], 0, 10.0, design=q16)
+    _, text = write_report(tmp_path)
+    section = text[text.index("## Number formats"):]
+    rows = [line for line in section.splitlines() if line.startswith("| Q")]
+    # k = "auto" for the 5SGSD8 (1,963 blocks): a 32-bit product costs 2 Stratix-V DSP
+    # blocks (4 DSP48E1), a 16-bit one half a block (1 DSP48E1), so the 16-bit design holds
+    # four times the multipliers and its compute is 76 cycles against 210
+    assert rows[0].startswith("| Q8.24 | 32 | q8_24 | critic_fwd1=6, critic_bwd1=6, actor_fwd1=6, "
+                              "through_bwd1=6, actor_bwd1=7 (auto for stratix-v-5sgsd8) | 973 "
+                              "| 4 / 2 | 3892 | 1946 | 210 | 1.05 |")
+    assert rows[1].startswith("| Q4.12 | 16 | q4_12 | critic_fwd1=22, critic_bwd1=22, "
+                              "actor_fwd1=27, through_bwd1=27, actor_bwd1=27 (auto for "
+                              "stratix-v-5sgsd8) | 3879 | 1 / 0.5 | 3879 | 1940 | 76 | 0.38 |")
+    # learning per format: Q8.24 2 of 2 solved (90%, 100%), Q4.12 0 of 2 (50%, 0%)
+    assert "| Q8.24 | A | fixed | 2 / 2 | 95% (90%-100%) | 200 |" in rows
+    assert "| Q4.12 | A | fixed | 0 / 2 | 25% (0%-50%) | 150 |" in rows
+    for plot in ("precision-success.png", "precision-speed.png"):
+        assert (tmp_path / plot).stat().st_size > 1000
+    # one format only: no precision section
+    one = tmp_path / "one"
+    _fake_run(one, "A-fixed-s0", "A", 0, [0.0, 0.9], 1, 10.0)
+    assert "## Number formats" not in write_report(one)[1]
 
 
 @pytest.mark.parametrize(("args", "message"), [
