@@ -16,7 +16,13 @@ and the float64 reference on the same master weights -- then measures:
 * the step size against the format's resolution: the Adam step of the run's last update
   (median over parameters) in LSBs of the format.
 
-    python -m bench.precision RUN_DIR CONFIG [CONFIG ...] [--batches 200] [--out FILE]
+``--reward-scale S`` measures the same state as if it had been trained with the rewards
+scaled by S (``ddpg train --set reward_scale=S``): the buffer's rewards and the critics'
+output layers (so Q and the TD targets) are multiplied by S, which is exact for a linear
+output layer; the Adam steps are left as the run had them.
+
+    python -m bench.precision RUN_DIR CONFIG [CONFIG ...] [--batches 200]
+                              [--reward-scale S] [--out FILE]
 """
 
 from __future__ import annotations
@@ -73,6 +79,18 @@ def _adam_step(opt: dict, lr: float, eps: float = 1e-8) -> np.ndarray:
     return np.abs(lr * m / (np.sqrt(v) + eps))
 
 
+def scaled(state: dict, scale: float) -> dict:
+    """``state`` as trained with the rewards times ``scale``: the rewards and the critics'
+    output layers scaled (Q is linear in its output layer)."""
+    ag = dict(state["agent"])
+    for k in ("critic", "critic_t"):
+        net = [tuple(a.copy() for a in layer) for layer in ag[k]]
+        w, b = net[-1]
+        net[-1] = (w * scale, b * scale)
+        ag[k] = net
+    return {**state, "agent": ag, "buffer": {**state["buffer"], "r": state["buffer"]["r"] * scale}}
+
+
 def measure(state: dict, spec: DesignSpec, batches: int, seed: int = 0,
             gamma: float = TrainConfig.gamma) -> FormatNumerics:
     ag, buf = state["agent"], state["buffer"]
@@ -120,10 +138,11 @@ def measure(state: dict, spec: DesignSpec, batches: int, seed: int = 0,
         step_lsb={k: float(np.median(v) / lsb) for k, v in steps.items()})
 
 
-def table(rows: list[FormatNumerics], run: str, batches: int) -> str:
+def table(rows: list[FormatNumerics], run: str, batches: int, scale: float = 1.0) -> str:
+    as_if = "" if scale == 1.0 else f", as if trained with reward_scale = {scale:g}"
     lines = [
         f"Measured on the final state of `{run}` ({batches} minibatches from its replay "
-        "buffer, the same for every format):",
+        f"buffer, the same for every format{as_if}):",
         "",
         "| format | bits | s, a, r saturated | parameters saturated | TD targets saturated "
         "| non-zero parameters that quantise to 0 | gradient error vs float (actor / critic, "
@@ -148,12 +167,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", help="a trained run directory (its state.npz)")
     p.add_argument("configs", nargs="+", help="design configs, one format each")
     p.add_argument("--batches", type=int, default=200)
+    p.add_argument("--reward-scale", type=float, default=1.0,
+                   help="measure as if trained with the rewards scaled by this (default 1)")
     p.add_argument("--out", help="write the table here too")
     args = p.parse_args(argv)
     try:
         if args.batches < 1:
             raise ConfigError(f"--batches must be >= 1, got {args.batches}")
+        if not (args.reward_scale > 0 and np.isfinite(args.reward_scale)):
+            raise ConfigError(f"--reward-scale must be a finite number > 0, got "
+                              f"{args.reward_scale:g}")
         state = load_state(Path(args.run) / "state.npz", "run state")
+        if args.reward_scale != 1.0:
+            state = scaled(state, args.reward_scale)
         rows = []
         for c in args.configs:
             spec = load_spec(c)
@@ -162,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ConfigError(f"{c}: its networks do not have the run's shapes")
             rows.append(measure(state, spec, args.batches))
             print(f"[precision] {rows[-1].label} measured", file=sys.stderr, flush=True)
-        text = table(rows, args.run, args.batches)
+        text = table(rows, args.run, args.batches, args.reward_scale)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

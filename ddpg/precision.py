@@ -41,6 +41,7 @@ class FormatFigures:
     design: str
     int_bits: int
     frac_bits: int
+    rounding: str
     k: str  # every pass's K ("6", or "critic_fwd1=12, ..." when they differ)
     k_source: str  # how K was set ("auto for DEVICE" or "config")
     multipliers: int
@@ -58,7 +59,8 @@ class FormatFigures:
 
     @property
     def label(self) -> str:
-        return f"Q{self.int_bits}.{self.frac_bits}"
+        near = "" if self.rounding == "floor" else f" {self.rounding}"
+        return f"Q{self.int_bits}.{self.frac_bits}{near}"
 
     @property
     def compute_us(self) -> float:
@@ -89,6 +91,7 @@ def figures(design: str, design_toml: str) -> FormatFigures:
     width = spec.numeric.width
     return FormatFigures(
         design=design, int_bits=spec.numeric.int_bits, frac_bits=spec.numeric.frac_bits,
+        rounding=spec.numeric.rounding,
         k=k, k_source=source, multipliers=d.plan.multipliers,
         multiplications=d.plan.multiplications_per_job,
         per_product={f: FAMILIES[f].per_multiplier(width) for f in ("xc7", _FAMILY)},
@@ -103,7 +106,7 @@ def formats(designs: dict[str, str]) -> list[FormatFigures]:
     out = [figures(name, text) for name, text in sorted(designs.items())]
     if len({(f.int_bits, f.frac_bits) for f in out}) < 2:
         return []
-    return sorted(out, key=lambda f: (-f.width, -f.int_bits, f.design))
+    return sorted(out, key=lambda f: (-f.width, -f.int_bits, f.rounding, f.design))
 
 
 def _fmt(x: float) -> str:
@@ -127,22 +130,21 @@ def hardware_table(figs: Sequence[FormatFigures]) -> str:
 
 
 def learning_table(figs: Sequence[FormatFigures], runs: Sequence) -> str:
-    """Per format and task: runs solved / seeds, chosen test success, episodes to it."""
+    """Per format, task and agent: runs solved / seeds, chosen test success, episodes to it."""
     by = {f.design: f for f in figs}
-    cells: dict[tuple[str, str, str], list] = {}
+    cells: dict[tuple[str, str, str, str], list] = {}
     for r in runs:
         if r.design in by:
-            cells.setdefault((r.task, r.backend, r.design), []).append(r.summary)
-    lines = ["| format | task | backend | solved / seeds | test success of the chosen "
+            cells.setdefault((r.task, r.backend, r.agent, r.design), []).append(r.summary)
+    lines = ["| format | task | backend | agent | solved / seeds | test success of the chosen "
              "checkpoint: mean (min-max) | episodes to chosen: median |",
-             "|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|"]
     order = {f.design: i for i, f in enumerate(figs)}
-    for (task, backend, design), ss in sorted(cells.items(),
-                                              key=lambda kv: (kv[0][0], kv[0][1],
-                                                              order[kv[0][2]])):
+    for (task, backend, agent, design), ss in sorted(
+            cells.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][2], order[kv[0][3]])):
         t = np.array([s["chosen_test_success"] for s in ss], dtype=float)
         ep = np.median([s["chosen_checkpoint"] for s in ss])
-        lines.append(f"| {by[design].label} | {task} | {backend} | "
+        lines.append(f"| {by[design].label} | {task} | {backend} | {agent} | "
                      f"{sum(bool(s['solved']) for s in ss)} / {len(ss)} | {t.mean():.0%} "
                      f"({t.min():.0%}-{t.max():.0%}) | {ep:.0f} |")
     return "\n".join(lines) + "\n"
@@ -166,30 +168,34 @@ def plots(figs: Sequence[FormatFigures], runs: Sequence, out_dir: Path) -> list[
     import matplotlib.pyplot as plt
 
     by = {f.design: f for f in figs}
-    series: dict[tuple[str, str], dict[int, list[float]]] = {}
+    # one series per task, backend, agent and rounding; a point per format (formats of one
+    # width side by side)
+    series: dict[tuple[str, str, str, str], dict[tuple[int, int], list[float]]] = {}
     for r in runs:
         if r.design in by:
-            series.setdefault((r.task, r.backend), {}).setdefault(
-                by[r.design].width, []).append(r.summary["chosen_test_success"])
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    for (task, backend), pts in sorted(series.items()):
-        w = sorted(pts)
-        y = [float(np.mean(pts[x])) for x in w]
-        lo = [y[i] - min(pts[x]) for i, x in enumerate(w)]
-        hi = [max(pts[x]) - y[i] for i, x in enumerate(w)]
-        ax.errorbar(w, y, yerr=[lo, hi], marker="o", capsize=3,
-                    label=f"task {task}, {backend}")
+            f = by[r.design]
+            series.setdefault((r.task, r.backend, r.agent, f.rounding), {}).setdefault(
+                (f.width, f.int_bits), []).append(r.summary["chosen_test_success"])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for (task, backend, agent, rounding), pts in sorted(series.items()):
+        keys = sorted(pts)
+        x = [w + 0.25 * (i - 4) for w, i in keys]
+        y = [float(np.mean(pts[k])) for k in keys]
+        lo = [y[i] - min(pts[k]) for i, k in enumerate(keys)]
+        hi = [max(pts[k]) - y[i] for i, k in enumerate(keys)]
+        ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3,
+                    label=f"task {task}, {backend}, {rounding}, {agent}")
     ax.axhline(0.8, color="grey", lw=0.5, ls="--")
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("word width (bits)")
     ax.set_ylabel("test success of the chosen checkpoint")
     ax.set_title("success against word width (mean, min-max over seeds)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     success = out_dir / SUCCESS_PLOT
     _save(fig, success)
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.plot([f.width for f in figs], [f.jobs_per_s_per_dsp for f in figs], marker="o")
+    ax.plot([f.width for f in figs], [f.jobs_per_s_per_dsp for f in figs], "o")
     for f in figs:
         ax.annotate(f.label, (f.width, f.jobs_per_s_per_dsp), fontsize=7,
                     textcoords="offset points", xytext=(4, 4))

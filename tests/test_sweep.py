@@ -146,6 +146,8 @@ def test_a_sweep_over_number_formats_reports_the_hardware_beside_the_learning(tm
     _fake_run(tmp_path, "A-fixed-q8_24-s1", "A", 1, [0.9, 1.0], 1, 10.0, design=q32)
     _fake_run(tmp_path, "A-fixed-q4_12-s0", "A", 0, [0.0, 0.5], 1, 10.0, design=q16)
     _fake_run(tmp_path, "A-fixed-q4_12-s1", "A", 1, [0.0, 0.1], 0, 10.0, design=q16)
+    _fake_run(tmp_path, "A-fixed-q4_12_nearest-reward_scale=0.125-s0", "A", 0, [0.5, 0.8], 1,
+              10.0, design="configs/precision/q4_12_nearest.toml", reward_scale=0.125)
     _, text = write_report(tmp_path)
     section = text[text.index("## Number formats"):]
     rows = [line for line in section.splitlines() if line.startswith("| Q")]
@@ -159,8 +161,11 @@ def test_a_sweep_over_number_formats_reports_the_hardware_beside_the_learning(tm
                               "actor_fwd1=27, through_bwd1=27, actor_bwd1=27 (auto for "
                               "stratix-v-5sgsd8) | 3879 | 1 / 0.5 | 3879 | 1940 | 76 | 0.38 |")
     # learning per format: Q8.24 2 of 2 solved (90%, 100%), Q4.12 0 of 2 (50%, 0%)
-    assert "| Q8.24 | A | fixed | 2 / 2 | 95% (90%-100%) | 200 |" in rows
-    assert "| Q4.12 | A | fixed | 0 / 2 | 25% (0%-50%) | 150 |" in rows
+    assert "| Q8.24 | A | fixed | defaults | 2 / 2 | 95% (90%-100%) | 200 |" in rows
+    assert "| Q4.12 | A | fixed | defaults | 0 / 2 | 25% (0%-50%) | 150 |" in rows
+    # rounding and the agent's settings are columns of their own
+    assert "| Q4.12 nearest | A | fixed | reward_scale=0.125 | 1 / 1 | 80% (80%-80%) | 200 |" \
+        in rows
     for plot in ("precision-success.png", "precision-speed.png"):
         assert (tmp_path / plot).stat().st_size > 1000
     # one format only: no precision section
