@@ -128,7 +128,8 @@ def measure(state: dict, spec: DesignSpec, batches: int, seed: int = 0,
              "critic": _adam_step(ag["critic_opt"], TrainConfig.critic_lr)}
     n = spec.numeric
     return FormatNumerics(
-        label=f"Q{n.int_bits}.{n.frac_bits}", width=n.width,
+        label=f"Q{n.int_bits}.{n.frac_bits}" + ("" if n.rounding == "floor" else f" {n.rounding}"),
+        width=n.width,
         sat_inputs=float(np.mean(sat_in)), sat_params=_at_limits(params, spec),
         sat_targets=float(np.mean(sat_y)),
         zero_params=float(np.mean(nx.quantize(nonzero, n) == 0)),
