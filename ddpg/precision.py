@@ -185,6 +185,9 @@ def plots(figs: Sequence[FormatFigures], runs: Sequence, out_dir: Path) -> list[
         hi = [max(pts[k]) - y[i] for i, k in enumerate(keys)]
         ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3,
                     label=f"task {task}, {backend}, {rounding}, {agent}")
+        for xi, yi, (w, i) in zip(x, y, keys, strict=True):
+            ax.annotate(f"Q{i}.{w - i}", (xi, yi), fontsize=6, textcoords="offset points",
+                        xytext=(3, -8))
     ax.axhline(0.8, color="grey", lw=0.5, ls="--")
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("word width (bits)")
@@ -196,9 +199,14 @@ def plots(figs: Sequence[FormatFigures], runs: Sequence, out_dir: Path) -> list[
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot([f.width for f in figs], [f.jobs_per_s_per_dsp for f in figs], "o")
+    points: dict[tuple[int, float], list[str]] = {}   # formats of one width share a point
     for f in figs:
-        ax.annotate(f.label, (f.width, f.jobs_per_s_per_dsp), fontsize=7,
-                    textcoords="offset points", xytext=(4, 4))
+        names = points.setdefault((f.width, f.jobs_per_s_per_dsp), [])
+        if f"Q{f.int_bits}.{f.frac_bits}" not in names:
+            names.append(f"Q{f.int_bits}.{f.frac_bits}")
+    for (w, v), names in points.items():
+        ax.annotate(", ".join(names), (w, v), fontsize=7, textcoords="offset points",
+                    xytext=(4, 4))
     ax.set_xlabel("word width (bits)")
     ax.set_ylabel("gradient jobs/s per DSP block")
     ax.set_title("projected compute speed per Stratix-V DSP block")
