@@ -9,7 +9,6 @@ them (:func:`load_checkpoint`).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import numpy as np
 
 from arm.tasks import TASK_NAMES
 from generator.contract.errors import ConfigError
-from generator.contract.spec import DesignSpec, build_spec
+from generator.contract.spec import DesignSpec, spec_from_text
 from generator.hw.design import elaborate
 
 from .backends import BACKENDS, FloatBackend
@@ -98,11 +97,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
         raise ConfigError(f"{p} is not a pechain actor checkpoint: no '{missing[0]}' entry")
     if not isinstance(st["design_toml"], str):
         raise ConfigError(f"{p} is not a pechain actor checkpoint: 'design_toml' is not text")
-    try:
-        raw = tomllib.loads(st["design_toml"])
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: its design config is malformed TOML: {err}") from None
-    spec = build_spec(raw, source=f"{p} (design)")
+    spec = spec_from_text(st["design_toml"], source=f"{p} (its design config)")
     elaborate(spec)  # the hardware rules too, as for every config
     src = str(p)
     episode, task = st["episode"], st["task"]

@@ -15,16 +15,14 @@ Every hardware figure is recomputed from the design config text the run recorded
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_path
-from generator.contract.spec import build_spec
+from generator.contract.spec import spec_from_text
 from generator.hw.cycles import cycle_report
 from generator.hw.design import elaborate
 from generator.hw.devices import FAMILIES, dsp_estimate
@@ -78,11 +76,7 @@ class FormatFigures:
 
 def figures(design: str, design_toml: str) -> FormatFigures:
     """The generator's figures of one recorded design config."""
-    try:
-        spec = build_spec(tomllib.loads(design_toml), source=design)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{design}: the recorded design config is malformed TOML: {err}") \
-            from None
+    spec = spec_from_text(design_toml, source=f"{design} (the recorded design config)")
     d = elaborate(spec)
     rep = cycle_report(d.plan)
     ks = sorted({p.k for p in d.plan.passes})

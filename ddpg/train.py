@@ -28,7 +28,6 @@ import json
 import math
 import sys
 import time
-import tomllib
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -45,7 +44,7 @@ from arm.scripted import ScriptedController
 from arm.tasks import DEFAULT_DISTRIBUTION, DISTRIBUTION_NAMES, TASK_NAMES, get_task
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_path, atomic_write_text, exclusive_lock
-from generator.contract.spec import DesignSpec, build_spec, load_spec
+from generator.contract.spec import DesignSpec, load_spec, spec_from_text
 from generator.hw.design import elaborate
 
 from .agent import DDPG, AgentConfig
@@ -218,11 +217,7 @@ class Trainer:
         if design_text is None:
             design_text, self.spec = _read_design(cfg.design)
         else:
-            try:
-                raw = tomllib.loads(design_text)
-            except tomllib.TOMLDecodeError as err:
-                raise ConfigError(f"{cfg.design}: malformed TOML: {err}") from None
-            self.spec = build_spec(raw, source=cfg.design)
+            self.spec = spec_from_text(design_text, source=cfg.design)
         elaborate(self.spec)  # the hardware rules too, as for every config
         self.design_text = design_text
         self._scripted = ScriptedController()

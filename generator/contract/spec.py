@@ -432,8 +432,14 @@ def load_spec(path: str | Path) -> DesignSpec:
                           f"at byte {err.start}); a config is a TOML text file") from None
     except OSError as err:
         raise ConfigError(f"cannot read config file {p}: {err.strerror or err}") from None
+    return spec_from_text(text, source=str(p))
+
+
+def spec_from_text(text: str, source: str) -> DesignSpec:
+    """A design config's TOML text (a file's, or one a run or checkpoint recorded),
+    parsed and validated; ``source`` names it in the errors."""
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{p}: malformed TOML: {err}") from None
-    return build_spec(raw, source=str(p))
+        raise ConfigError(f"{source}: malformed TOML: {err}") from None
+    return build_spec(raw, source=source)
