@@ -28,16 +28,18 @@ output layer; the Adam steps are left as the run had them.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ddpg.adam import Adam
 from ddpg.backends import FixedBackend, FloatBackend
 from ddpg.replay import Batch
 from ddpg.state import load_state
-from ddpg.train import TrainConfig
+from ddpg.train import META, saved_config
 from generator.contract import numerics as nx
 from generator.contract.errors import ConfigError
 from generator.contract.files import atomic_write_text
@@ -71,12 +73,23 @@ def _at_limits(x: np.ndarray, spec: DesignSpec) -> float:
     return float(np.mean((q == spec.numeric.raw_max) | (q == spec.numeric.raw_min)))
 
 
-def _adam_step(opt: dict, lr: float, eps: float = 1e-8) -> np.ndarray:
-    """|step| of each parameter for the moments stored (Adam with bias correction)."""
-    t = int(opt["t"])
-    m = np.concatenate([a.ravel() for a in opt["m"]]) / (1 - 0.9 ** t)
-    v = np.concatenate([a.ravel() for a in opt["v"]]) / (1 - 0.999 ** t)
-    return np.abs(lr * m / (np.sqrt(v) + eps))
+def _adam_step(opt: dict, lr: float) -> np.ndarray:
+    """|step| of each parameter in the run's last update (its Adam's stored moments)."""
+    adam = Adam(lr)
+    adam.load_state(opt)
+    return np.abs(np.concatenate([d.ravel() for d in adam.last_step()]))
+
+
+def run_settings(run: Path) -> dict:
+    """The run's recorded training settings (``train.json``), those it predates at the
+    values it had: the discount and the learning rates its update used."""
+    path = run / META
+    try:
+        return saved_config(json.loads(path.read_text(encoding="utf-8"))["config"])
+    except FileNotFoundError:
+        raise ConfigError(f"run settings not found: {path}") from None
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"{path} is damaged ({type(err).__name__}: {err})") from None
 
 
 def scaled(state: dict, scale: float) -> dict:
@@ -91,8 +104,10 @@ def scaled(state: dict, scale: float) -> dict:
     return {**state, "agent": ag, "buffer": {**state["buffer"], "r": state["buffer"]["r"] * scale}}
 
 
-def measure(state: dict, spec: DesignSpec, batches: int, seed: int = 0,
-            gamma: float = TrainConfig.gamma) -> FormatNumerics:
+def measure(state: dict, spec: DesignSpec, batches: int, settings: dict,
+            seed: int = 0) -> FormatNumerics:
+    """``settings``: the run's (:func:`run_settings`): its gamma and learning rates."""
+    gamma = float(settings["gamma"])
     ag, buf = state["agent"], state["buffer"]
     nets = {k: ag[k] for k in ("actor", "critic", "actor_t", "critic_t")}
     size = len(buf["r"])
@@ -124,8 +139,8 @@ def measure(state: dict, spec: DesignSpec, batches: int, seed: int = 0,
                                _at_limits(b.r, spec)]))
         sat_y.append(float(np.mean(np.abs(g.y) >= spec.numeric.raw_max * lsb)))
     nonzero = params[params != 0]
-    steps = {"actor": _adam_step(ag["actor_opt"], TrainConfig.actor_lr),
-             "critic": _adam_step(ag["critic_opt"], TrainConfig.critic_lr)}
+    steps = {"actor": _adam_step(ag["actor_opt"], float(settings["actor_lr"])),
+             "critic": _adam_step(ag["critic_opt"], float(settings["critic_lr"]))}
     n = spec.numeric
     return FormatNumerics(
         label=f"Q{n.int_bits}.{n.frac_bits}" + ("" if n.rounding == "floor" else f" {n.rounding}"),
@@ -179,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--reward-scale must be a finite number > 0, got "
                               f"{args.reward_scale:g}")
         state = load_state(Path(args.run) / "state.npz", "run state")
+        settings = run_settings(Path(args.run))
         if args.reward_scale != 1.0:
             state = scaled(state, args.reward_scale)
         rows = []
@@ -187,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
             if spec.actor_sizes != _sizes(state["agent"]["actor"]) or \
                     spec.critic_sizes != _sizes(state["agent"]["critic"]):
                 raise ConfigError(f"{c}: its networks do not have the run's shapes")
-            rows.append(measure(state, spec, args.batches))
+            rows.append(measure(state, spec, args.batches, settings))
             print(f"[precision] {rows[-1].label} measured", file=sys.stderr, flush=True)
         text = table(rows, args.run, args.batches, args.reward_scale)
     except ConfigError as err:

@@ -27,14 +27,20 @@ class Adam:
             if norm > self.max_grad_norm:
                 grads = [g * (self.max_grad_norm / norm) for g in grads]
         self.t += 1
-        c1 = 1.0 - self.beta1**self.t
-        c2 = 1.0 - self.beta2**self.t
-        for p, g, m, v in zip(params, grads, self.m, self.v, strict=True):
+        for m, v, g in zip(self.m, self.v, grads, strict=True):
             m *= self.beta1
             m += (1.0 - self.beta1) * g
             v *= self.beta2
             v += (1.0 - self.beta2) * g * g
-            p -= self.lr * (m / c1) / (np.sqrt(v / c2) + self.eps)
+        for p, d in zip(params, self.last_step(), strict=True):
+            p -= d
+
+    def last_step(self) -> list[np.ndarray]:
+        """The step of the last update, per parameter array (its moments, bias-corrected)."""
+        c1 = 1.0 - self.beta1**self.t
+        c2 = 1.0 - self.beta2**self.t
+        return [self.lr * (m / c1) / (np.sqrt(v / c2) + self.eps)
+                for m, v in zip(self.m, self.v, strict=True)]
 
     def state(self) -> dict[str, object]:
         return {"t": self.t, "m": self.m, "v": self.v}

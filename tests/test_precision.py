@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from conftest import ROOT, assert_cli_error, run_python
 
-from bench.precision import measure
+from bench.precision import measure, run_settings
 from ddpg.state import load_state
 from ddpg.train import TrainConfig, Trainer
 from generator.contract.spec import load_spec
@@ -22,9 +22,9 @@ def trained(tmp_path_factory):
 
 
 def test_a_wide_format_matches_the_float_reference_and_a_narrow_one_does_not(trained):
-    state = load_state(trained / "state.npz")
-    wide = measure(state, load_spec(PREC / "q8_24.toml"), batches=20)
-    narrow = measure(state, load_spec(PREC / "q3_6.toml"), batches=20)
+    state, settings = load_state(trained / "state.npz"), run_settings(trained)
+    wide = measure(state, load_spec(PREC / "q8_24.toml"), 20, settings)
+    narrow = measure(state, load_spec(PREC / "q3_6.toml"), 20, settings)
     # Q8.24 differs from float64 only by its rounding and the tanh table
     assert wide.grad_cos["critic"] > 0.999 and wide.grad_err["critic"] < 0.01
     assert wide.sat_inputs == wide.sat_targets == wide.zero_params == 0.0
