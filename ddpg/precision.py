@@ -209,9 +209,9 @@ def plots(figs: Sequence[FormatFigures], runs: Sequence, out_dir: Path) -> list[
     return [success, speed]
 
 
-def section(runs: Sequence, designs: dict[str, str], out_dir: Path) -> str:
+def section(runs: Sequence, out_dir: Path) -> str:
     """The report's precision section (empty when the runs have only one format)."""
-    figs = formats(designs)
+    figs = formats({r.design: r.design_toml for r in runs})
     if not figs:
         return ""
     paths = plots(figs, runs, out_dir)

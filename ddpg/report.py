@@ -39,7 +39,7 @@ class Evaluated:
     agent: str  # the settings that differ from the defaults ("defaults" when none)
     seed: int
     summary: dict
-    design_toml: str = ""  # the design config's text the run recorded
+    design_toml: str  # the design config's text the run recorded
 
 
 def _agent(config: dict) -> str:
@@ -156,12 +156,11 @@ def write_report(sweep_dir: str | Path, out: str | Path | None = None) -> tuple[
         raise ConfigError(f"{sweep_dir} holds no evaluated runs (RUN/{EVALUATION})")
     path = Path(out) if out else Path(sweep_dir) / REPORT
     plots = plot_curves(runs, path.parent)
-    designs = {r.design: r.design_toml for r in runs}
     text = (f"# Sweep {Path(sweep_dir).name}: {len(runs)} evaluated runs\n\n" + table(runs) +
             "\nSolved: the validation-chosen checkpoint reaches >= 80% on the test starts "
             "(docs/training.md, *Evaluation*). Stability: the share of checkpoints after the "
             "first >= 80% test success that stay >= 80%, over the runs that reached it.\n\n" +
             "".join(f"![{p.stem}]({p.name})\n" for p in plots) +
-            precision.section(runs, designs, path.parent))
+            precision.section(runs, path.parent))
     atomic_write_text(path, text)
     return path, text
